@@ -1,0 +1,1 @@
+//! The `wheelbot` command line.

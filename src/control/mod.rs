@@ -1,0 +1,58 @@
+//! Motor control: where the torque comes from, and the reference profiles.
+
+pub mod reference;
+
+pub use reference::{Profile, Reference, Segment, Table, TableError};
+
+/// How the motor torque is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum ControlMode {
+    /// `tau = clamp(tau_cmd)`: the input is the torque set-point.
+    Torque,
+    /// The paper's controller: `tau = clamp(k_p (psi_dot_ref − psi_dot))`.
+    Proportional,
+}
+
+/// Which side of the torque limit the controller is on. Part of the hybrid
+/// state: inside one mode the torque is smooth, so the integrator never steps
+/// across a saturation kink (entering and leaving are located as events).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Saturation {
+    Free,
+    Upper,
+    Lower,
+}
+
+impl Saturation {
+    /// The mode an unclamped torque `u` belongs to.
+    pub fn of(u: f64, tau_max: f64) -> Saturation {
+        if u > tau_max {
+            Saturation::Upper
+        } else if u < -tau_max {
+            Saturation::Lower
+        } else {
+            Saturation::Free
+        }
+    }
+
+    /// Torque in this mode (the clamp, without its kink).
+    #[inline]
+    pub fn apply(self, u: f64, tau_max: f64) -> f64 {
+        match self {
+            Saturation::Free => u,
+            Saturation::Upper => tau_max,
+            Saturation::Lower => -tau_max,
+        }
+    }
+
+    /// Switching function: positive while `u` stays in this mode; its zero is
+    /// the saturation event.
+    #[inline]
+    pub fn margin(self, u: f64, tau_max: f64) -> f64 {
+        match self {
+            Saturation::Free => tau_max - u.abs(),
+            Saturation::Upper => u - tau_max,
+            Saturation::Lower => -tau_max - u,
+        }
+    }
+}

@@ -1,0 +1,227 @@
+//! Equations of motion of the hoop–pendulum system (paper, eqs. for the
+//! rolling and flight phases; restated in `MODEL.md`).
+//!
+//! The state is one vector for both phases so that a phase change is a change
+//! of right-hand side, not of layout:
+//! `[phi, theta, x, y, phi', theta', x', y', W]`, where `W = ∫ tau psi' dt`
+//! is the motor work, integrated with the motion so that the energy balance
+//! `T + V - W = const` is a check on the integration itself.
+
+use super::params::Params;
+use nalgebra::SVector;
+
+/// Length of the state vector.
+pub const N: usize = 9;
+pub type State = SVector<f64, N>;
+
+/// Indices into [`State`].
+pub mod ix {
+    pub const PHI: usize = 0;
+    pub const THETA: usize = 1;
+    pub const X: usize = 2;
+    pub const Y: usize = 3;
+    pub const PHI_D: usize = 4;
+    pub const THETA_D: usize = 5;
+    pub const X_D: usize = 6;
+    pub const Y_D: usize = 7;
+    pub const WORK: usize = 8;
+}
+
+/// Which set of constraints is active.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Contact {
+    /// Rolling without slip: `x = R phi`, `y = 0`.
+    Rolling,
+    /// No contact.
+    Flight,
+}
+
+/// Generalised accelerations and constraint forces at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Accel {
+    pub phi_dd: f64,
+    pub theta_dd: f64,
+    pub x_dd: f64,
+    pub y_dd: f64,
+    /// Friction force (paper's sign convention), 0 in flight.
+    pub lambda_1: f64,
+    /// Normal force, 0 in flight.
+    pub lambda_2: f64,
+}
+
+/// Accelerations in the rolling phase for motor torque `tau` (on the pendulum).
+///
+/// Solves the paper's 2×2 system
+/// `(I_o + m R²) phi'' − m_p l_p R cosθ theta'' = −tau − m_p l_p R theta'² sinθ`,
+/// `−m_p l_p R cosθ phi'' + m_p l_p² theta'' = tau − m_p l_p g sinθ`
+/// in closed form (its determinant is bounded away from zero because
+/// `l_p < R`), then the constraint forces from the paper's expressions.
+#[inline]
+pub fn rolling(p: &Params, s: &State, tau: f64) -> Accel {
+    let (sin, cos) = s[ix::THETA].sin_cos();
+    let td = s[ix::THETA_D];
+    let m = p.m();
+    let mpl = p.m_p * p.l_p;
+    let m11 = p.i_o + m * p.r * p.r;
+    let m12 = -mpl * p.r * cos;
+    let m22 = mpl * p.l_p;
+    let b1 = -tau - mpl * p.r * td * td * sin;
+    let b2 = tau - mpl * p.g * sin;
+    let det = m11 * m22 - m12 * m12;
+    let phi_dd = (b1 * m22 - m12 * b2) / det;
+    let theta_dd = (m11 * b2 - m12 * b1) / det;
+    let lambda_1 = mpl * (-td * td * sin + theta_dd * cos) - m * p.r * phi_dd;
+    let lambda_2 = mpl * (td * td * cos + theta_dd * sin) + m * p.g;
+    Accel {
+        phi_dd,
+        theta_dd,
+        x_dd: p.r * phi_dd,
+        y_dd: 0.0,
+        lambda_1,
+        lambda_2,
+    }
+}
+
+/// Accelerations in flight for motor torque `tau`.
+///
+/// The paper's four equations decouple: `phi'' = −tau / I_o`; eliminating
+/// `x''` and `y''` from the pendulum equation leaves
+/// `(m_o m_p / m) l_p² theta'' = tau` (the reduced mass about the common
+/// centre of mass); `x''` and `y''` then follow from the last two equations.
+#[inline]
+pub fn flight(p: &Params, s: &State, tau: f64) -> Accel {
+    let (sin, cos) = s[ix::THETA].sin_cos();
+    let td = s[ix::THETA_D];
+    let m = p.m();
+    let mpl = p.m_p * p.l_p;
+    let theta_dd = tau * m / (p.m_o * p.m_p * p.l_p * p.l_p);
+    Accel {
+        phi_dd: -tau / p.i_o,
+        theta_dd,
+        x_dd: -mpl / m * (td * td * sin - theta_dd * cos),
+        y_dd: -p.g - mpl / m * (td * td * cos + theta_dd * sin),
+        lambda_1: 0.0,
+        lambda_2: 0.0,
+    }
+}
+
+#[inline]
+pub fn accel(p: &Params, contact: Contact, s: &State, tau: f64) -> Accel {
+    match contact {
+        Contact::Rolling => rolling(p, s, tau),
+        Contact::Flight => flight(p, s, tau),
+    }
+}
+
+/// Relative pendulum rate `psi' = theta' − phi'` (what the encoder measures).
+#[inline]
+pub fn psi_dot(s: &State) -> f64 {
+    s[ix::THETA_D] - s[ix::PHI_D]
+}
+
+/// Time derivative of the state.
+#[inline]
+pub fn derivative(s: &State, a: &Accel, tau: f64) -> State {
+    State::from([
+        s[ix::PHI_D],
+        s[ix::THETA_D],
+        s[ix::X_D],
+        s[ix::Y_D],
+        a.phi_dd,
+        a.theta_dd,
+        a.x_dd,
+        a.y_dd,
+        tau * psi_dot(s),
+    ])
+}
+
+/// Centre of mass `(x_c, y_c)`.
+pub fn com(p: &Params, s: &State) -> (f64, f64) {
+    let k = p.m_p / p.m() * p.l_p;
+    let (sin, cos) = s[ix::THETA].sin_cos();
+    (s[ix::X] - k * sin, s[ix::Y] - k * cos)
+}
+
+/// Velocity of the centre of mass.
+pub fn com_velocity(p: &Params, s: &State) -> (f64, f64) {
+    let k = p.m_p / p.m() * p.l_p;
+    let (sin, cos) = s[ix::THETA].sin_cos();
+    let td = s[ix::THETA_D];
+    (s[ix::X_D] - k * cos * td, s[ix::Y_D] + k * sin * td)
+}
+
+/// Kinetic plus potential energy (paper's `T` and `V`), J.
+pub fn energy(p: &Params, s: &State) -> f64 {
+    let (sin, cos) = s[ix::THETA].sin_cos();
+    let (xd, yd, td, pd) = (s[ix::X_D], s[ix::Y_D], s[ix::THETA_D], s[ix::PHI_D]);
+    let vpx = xd - p.l_p * td * cos;
+    let vpy = yd + p.l_p * td * sin;
+    let t = 0.5 * p.m_o * (xd * xd + yd * yd)
+        + 0.5 * p.i_o * pd * pd
+        + 0.5 * p.m_p * (vpx * vpx + vpy * vpy);
+    let v = p.m_o * p.g * s[ix::Y] + p.m_p * p.g * (s[ix::Y] - p.l_p * cos);
+    t + v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix4, Vector4};
+
+    fn state(theta: f64, phi_d: f64, theta_d: f64) -> State {
+        let mut s = State::zeros();
+        s[ix::THETA] = theta;
+        s[ix::PHI] = 0.3;
+        s[ix::PHI_D] = phi_d;
+        s[ix::THETA_D] = theta_d;
+        s
+    }
+
+    /// The closed forms satisfy the paper's equations as written (residuals
+    /// of the unreduced systems, solved here by a general LU as a second method).
+    #[test]
+    fn closed_forms_solve_the_papers_equations() {
+        let p = Params::default();
+        let m = p.m();
+        let mpl = p.m_p * p.l_p;
+        for &(theta, pd, td, tau) in &[(0.4, 2.0, -3.0, 0.1), (2.9, -10.0, 40.0, -0.376), (-1.2, 0.0, 0.0, 0.2)] {
+            let s = state(theta, pd, td);
+            let (sn, cs) = f64::sin_cos(theta);
+            // Rolling: residuals of both equations.
+            let a = rolling(&p, &s, tau);
+            let r1 = (p.i_o + m * p.r * p.r) * a.phi_dd + mpl * p.r * (-a.theta_dd * cs + td * td * sn) + tau;
+            let r2 = mpl * p.l_p * a.theta_dd + mpl * (-p.r * a.phi_dd * cs + p.g * sn) - tau;
+            assert!(r1.abs() < 1e-12 && r2.abs() < 1e-12, "{r1} {r2}");
+            // Flight: the 4×4 system [phi'', theta'', x'', y''] by LU.
+            let mm = Matrix4::new(
+                p.i_o, 0.0, 0.0, 0.0,
+                0.0, mpl * p.l_p, -mpl * cs, mpl * sn,
+                0.0, -mpl * cs, m, 0.0,
+                0.0, mpl * sn, 0.0, m,
+            );
+            let b = Vector4::new(-tau, tau - mpl * p.g * sn, -mpl * td * td * sn, -mpl * td * td * cs - m * p.g);
+            let q = mm.lu().solve(&b).unwrap();
+            let f = flight(&p, &s, tau);
+            for (got, want) in [f.phi_dd, f.theta_dd, f.x_dd, f.y_dd].iter().zip(q.iter()) {
+                assert!((got - want).abs() < 1e-9 * (1.0 + want.abs()), "{got} vs {want}");
+            }
+        }
+    }
+
+    /// Newton for the whole system in contact: m y_c'' = lambda_2 − m g and
+    /// m x_c'' = −lambda_1 (the paper's friction sign), with the centre-of-mass
+    /// accelerations computed independently from the kinematics.
+    #[test]
+    fn constraint_forces_balance_the_centre_of_mass() {
+        let p = Params::default();
+        let m = p.m();
+        let s = state(1.0, 5.0, -7.0);
+        let a = rolling(&p, &s, 0.2);
+        let k = p.m_p / m * p.l_p;
+        let (sn, cs) = f64::sin_cos(1.0);
+        let xc_dd = a.x_dd - k * (cs * a.theta_dd - sn * 49.0);
+        let yc_dd = k * (sn * a.theta_dd + cs * 49.0);
+        assert!((m * yc_dd - (a.lambda_2 - m * p.g)).abs() < 1e-12);
+        assert!((m * xc_dd + a.lambda_1).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,7 @@
+//! Time stepping of the hybrid model for co-simulation.
+
+pub mod outputs;
+pub mod stepper;
+
+pub use outputs::{Outputs, Phase};
+pub use stepper::{Advance, Config, Event, EventKind, Inputs, Stats, StepError, Stepper};

@@ -1,0 +1,143 @@
+//! What the stepper reports at a communication point or an event.
+
+use crate::physics::{dynamics, dynamics::ix, Accel, Contact, Params, State};
+
+/// Phase of the hybrid system, as the interface numbers it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Phase {
+    Rolling = 0,
+    Slipping = 1,
+    Flight = 2,
+}
+
+impl From<Contact> for Phase {
+    fn from(c: Contact) -> Phase {
+        match c {
+            Contact::Rolling => Phase::Rolling,
+            Contact::Flight => Phase::Flight,
+        }
+    }
+}
+
+/// Every output of the interface at one instant (SI units).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Outputs {
+    pub time: f64,
+    pub x: f64,
+    pub y: f64,
+    pub phi: f64,
+    pub theta: f64,
+    pub psi: f64,
+    pub x_dot: f64,
+    pub y_dot: f64,
+    pub phi_dot: f64,
+    pub theta_dot: f64,
+    pub psi_dot: f64,
+    pub x_com: f64,
+    pub y_com: f64,
+    pub tau: f64,
+    #[serde(rename = "I_q")]
+    pub i_q: f64,
+    pub lambda_1: f64,
+    pub lambda_2: f64,
+    pub phase: Phase,
+    pub jumps: u32,
+    pub energy: f64,
+    pub motor_work: f64,
+    /// The reference the controller tracked (the input in torque mode is `tau_cmd`).
+    pub psi_dot_ref: f64,
+}
+
+impl Outputs {
+    pub(crate) fn compute(
+        p: &Params,
+        time: f64,
+        s: &State,
+        contact: Contact,
+        jumps: u32,
+        tau: f64,
+        psi_dot_ref: f64,
+    ) -> Outputs {
+        let a: Accel = dynamics::accel(p, contact, s, tau);
+        let (x_com, y_com) = dynamics::com(p, s);
+        Outputs {
+            time,
+            x: s[ix::X],
+            y: s[ix::Y],
+            phi: s[ix::PHI],
+            theta: s[ix::THETA],
+            psi: s[ix::THETA] - s[ix::PHI],
+            x_dot: s[ix::X_D],
+            y_dot: s[ix::Y_D],
+            phi_dot: s[ix::PHI_D],
+            theta_dot: s[ix::THETA_D],
+            psi_dot: dynamics::psi_dot(s),
+            x_com,
+            y_com,
+            tau,
+            i_q: tau / p.k_t,
+            lambda_1: a.lambda_1,
+            lambda_2: a.lambda_2,
+            phase: contact.into(),
+            jumps,
+            energy: dynamics::energy(p, s),
+            motor_work: s[ix::WORK],
+            psi_dot_ref,
+        }
+    }
+
+    /// Names of the real-valued outputs, in [`Outputs::reals`] order.
+    pub const REAL_NAMES: [&'static str; 19] = [
+        "x",
+        "y",
+        "phi",
+        "theta",
+        "psi",
+        "x_dot",
+        "y_dot",
+        "phi_dot",
+        "theta_dot",
+        "psi_dot",
+        "x_com",
+        "y_com",
+        "tau",
+        "I_q",
+        "lambda_1",
+        "lambda_2",
+        "energy",
+        "motor_work",
+        "psi_dot_ref",
+    ];
+
+    pub fn reals(&self) -> [f64; 19] {
+        [
+            self.x,
+            self.y,
+            self.phi,
+            self.theta,
+            self.psi,
+            self.x_dot,
+            self.y_dot,
+            self.phi_dot,
+            self.theta_dot,
+            self.psi_dot,
+            self.x_com,
+            self.y_com,
+            self.tau,
+            self.i_q,
+            self.lambda_1,
+            self.lambda_2,
+            self.energy,
+            self.motor_work,
+            self.psi_dot_ref,
+        ]
+    }
+
+    /// A real-valued output by its interface name.
+    pub fn real(&self, name: &str) -> Option<f64> {
+        Self::REAL_NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| self.reals()[i])
+    }
+}
