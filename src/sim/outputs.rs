@@ -44,8 +44,9 @@ pub struct Outputs {
     pub jumps: u32,
     pub energy: f64,
     pub motor_work: f64,
-    /// The reference the controller tracked (the input in torque mode is `tau_cmd`).
-    pub psi_dot_ref: f64,
+    /// The `psi_dot` reference the controller tracked at this instant (from
+    /// the input or the built-in profile; 0 in torque mode).
+    pub psi_dot_target: f64,
 }
 
 impl Outputs {
@@ -56,7 +57,7 @@ impl Outputs {
         contact: Contact,
         jumps: u32,
         tau: f64,
-        psi_dot_ref: f64,
+        psi_dot_target: f64,
     ) -> Outputs {
         let a: Accel = dynamics::accel(p, contact, s, tau);
         let (x_com, y_com) = dynamics::com(p, s);
@@ -82,7 +83,7 @@ impl Outputs {
             jumps,
             energy: dynamics::energy(p, s),
             motor_work: s[ix::WORK],
-            psi_dot_ref,
+            psi_dot_target,
         }
     }
 
@@ -106,7 +107,7 @@ impl Outputs {
         "lambda_2",
         "energy",
         "motor_work",
-        "psi_dot_ref",
+        "psi_dot_target",
     ];
 
     pub fn reals(&self) -> [f64; 19] {
@@ -129,7 +130,7 @@ impl Outputs {
             self.lambda_2,
             self.energy,
             self.motor_work,
-            self.psi_dot_ref,
+            self.psi_dot_target,
         ]
     }
 

@@ -412,9 +412,9 @@ impl Stepper {
         dynamics::derivative(y, &a, tau)
     }
 
-    fn psi_dot_ref(&self, seg: Segment, t: f64) -> f64 {
+    fn psi_dot_target(&self, seg: Segment, t: f64) -> f64 {
         match self.cfg.control {
-            ControlMode::Torque => f64::NAN,
+            ControlMode::Torque => 0.0,
             ControlMode::Proportional => seg.at(t),
         }
     }
@@ -422,11 +422,7 @@ impl Stepper {
     fn outputs_at(&self, t: f64, y: &State, mode: Mode, jumps: u32) -> Outputs {
         let (seg, _) = self.segment(t);
         let tau = self.torque(mode, seg, t, y);
-        let mut o = Outputs::compute(&self.cfg.params, t, y, mode.contact, jumps, tau, self.psi_dot_ref(seg, t));
-        if o.psi_dot_ref.is_nan() {
-            o.psi_dot_ref = 0.0;
-        }
-        o
+        Outputs::compute(&self.cfg.params, t, y, mode.contact, jumps, tau, self.psi_dot_target(seg, t))
     }
 
     fn outputs_at_point(&self, p: &Point) -> Outputs {
@@ -441,7 +437,6 @@ impl Stepper {
         let u = self.demand(seg, self.cur.t, &self.cur.y);
         self.cur.mode.sat = Saturation::of(u, self.cfg.params.tau_max);
         if self.cur.mode.contact == Contact::Rolling {
-            let tau = self.torque(self.cur.mode, seg, self.cur.t, &self.cur.y);
             if self.switch_value(Switch::Liftoff, self.cur.mode, seg, self.cur.t, &self.cur.y) <= 0.0 {
                 self.lift_off();
             }
