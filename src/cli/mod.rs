@@ -1,1 +1,6 @@
-//! The `wheelbot` command line.
+//! The `wheelbot` command line: a whole run on an output grid, the
+//! `simulate` command and its plot.
+
+pub mod plot;
+pub mod run;
+pub mod simulate;

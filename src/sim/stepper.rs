@@ -590,11 +590,15 @@ impl Stepper {
         if mode.contact == Contact::Flight {
             // Deepest point in this step, from the same samples (the no-slip
             // model's flight can start with the hoop centre accelerating down).
+            let t_cut = first.map_or(t1, |(te, _)| te);
             for k in 1..=SAMPLES {
                 let tk = t0 + h * k as f64 / SAMPLES as f64;
+                if tk > t_cut {
+                    break;
+                }
                 let yk = if k == SAMPLES { step.y1[ix::Y] } else { step.dense.eval(tk)[ix::Y] };
                 self.cur.max_penetration = self.cur.max_penetration.max(-yk);
-                if yk > 0.0 && first.is_none_or(|(te, _)| tk <= te) {
+                if yk > 0.0 {
                     self.cur.risen = true;
                 }
             }
