@@ -4,7 +4,11 @@ use clap::{Parser, Subcommand};
 use wheelbot::cli::simulate::{simulate, SimulateArgs};
 
 #[derive(Parser)]
-#[command(name = "wheelbot", version, about = "Pendulum-driven rolling, jumping wheel robot")]
+#[command(
+    name = "wheelbot",
+    version,
+    about = "Pendulum-driven rolling, jumping wheel robot"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -96,7 +96,9 @@ pub fn paper_figure(rows: &[Row], r: f64, path: &Path) -> Result<(), String> {
 }
 
 fn bounds(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
     let pad = ((hi - lo) * 0.05).max(1e-9);
     (lo - pad, hi + pad)
 }
@@ -106,8 +108,16 @@ fn draw_panel<DB: DrawingBackend>(
     rows: &[&Outputs],
     area: &DrawingArea<DB, plotters::coord::Shift>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let (x0, x1) = bounds(p.series.iter().flat_map(|s| rows.iter().map(move |o| (s.1)(o))));
-    let (y0, y1) = bounds(p.series.iter().flat_map(|s| rows.iter().map(move |o| (s.2)(o))));
+    let (x0, x1) = bounds(
+        p.series
+            .iter()
+            .flat_map(|s| rows.iter().map(move |o| (s.1)(o))),
+    );
+    let (y0, y1) = bounds(
+        p.series
+            .iter()
+            .flat_map(|s| rows.iter().map(move |o| (s.2)(o))),
+    );
     let mut chart = ChartBuilder::on(area)
         .caption(p.title, ("sans-serif", 18))
         .margin(10)
@@ -142,9 +152,9 @@ fn draw_panel<DB: DrawingBackend>(
                 chart.draw_series(DashedLineSeries::new(pts, 6, 4, style))?
             };
             if !labelled {
-                drawn
-                    .label(name)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                drawn.label(name).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
                 labelled = true;
             }
             start = end;

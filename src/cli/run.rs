@@ -49,10 +49,14 @@ pub struct Run {
 /// `dt` and at each event. Grid times are `k · dt` (no accumulated drift).
 pub fn run(cfg: Config, dt: f64, t_end: f64) -> Result<Run, RunError> {
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(RunError::Setup(format!("output interval must be positive, got {dt}")));
+        return Err(RunError::Setup(format!(
+            "output interval must be positive, got {dt}"
+        )));
     }
     if !(t_end.is_finite() && t_end > 0.0) {
-        return Err(RunError::Setup(format!("end time must be positive, got {t_end}")));
+        return Err(RunError::Setup(format!(
+            "end time must be positive, got {t_end}"
+        )));
     }
     let mut st = Stepper::new(cfg).map_err(|e| RunError::Setup(e.to_string()))?;
     let mut rows = vec![Row {
@@ -60,19 +64,28 @@ pub fn run(cfg: Config, dt: f64, t_end: f64) -> Result<Run, RunError> {
         event: None,
     }];
     for e in st.new_events() {
-        rows.push(Row { outputs: e.outputs, event: Some(e.kind) });
+        rows.push(Row {
+            outputs: e.outputs,
+            event: Some(e.kind),
+        });
     }
     let n = (t_end / dt - 1e-9).ceil() as u64;
     for k in 1..=n {
         let target = (k as f64 * dt).min(t_end);
         let adv = st.advance(target - st.time()).map_err(RunError::Step)?;
         for e in st.new_events() {
-            rows.push(Row { outputs: e.outputs, event: Some(e.kind) });
+            rows.push(Row {
+                outputs: e.outputs,
+                event: Some(e.kind),
+            });
         }
         if adv.terminated {
             break;
         }
-        rows.push(Row { outputs: st.outputs(), event: None });
+        rows.push(Row {
+            outputs: st.outputs(),
+            event: None,
+        });
     }
     let summary = summarize(&st, &rows);
     Ok(Run { rows, summary })

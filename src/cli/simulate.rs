@@ -19,7 +19,12 @@ pub enum ReferenceArg {
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
     /// Built-in psi_dot reference profile.
-    #[arg(long, value_enum, default_value = "vertical-jump", conflicts_with = "reference_file")]
+    #[arg(
+        long,
+        value_enum,
+        default_value = "vertical-jump",
+        conflicts_with = "reference_file"
+    )]
     pub reference: ReferenceArg,
     /// A psi_dot reference of your own: CSV rows `time,psi_dot_ref` (rad/s),
     /// linear between rows; a repeated time makes a step.
@@ -74,7 +79,8 @@ pub fn config_from(args: &SimulateArgs) -> Result<Config, String> {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| format!("--reference-file {}: {e}", path.display()))?;
-            let table = Table::parse_csv(&text).map_err(|e| format!("--reference-file {}: {e}", path.display()))?;
+            let table = Table::parse_csv(&text)
+                .map_err(|e| format!("--reference-file {}: {e}", path.display()))?;
             Reference::Table(table)
         }
         None => Reference::Profile(match args.reference {

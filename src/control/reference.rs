@@ -162,7 +162,10 @@ impl Table {
                 Ok(v) => {
                     return Err(TableError {
                         line: i + 1,
-                        reason: format!("expected 2 columns (time, psi_dot_ref), found {}", v.len()),
+                        reason: format!(
+                            "expected 2 columns (time, psi_dot_ref), found {}",
+                            v.len()
+                        ),
                     })
                 }
                 Err(_) if !seen_data && rows.is_empty() && cols.len() == 2 => {} // header
@@ -236,7 +239,10 @@ mod tests {
         assert_eq!(Table::parse_csv("0,0\nx,1\n").unwrap_err().line, 2);
         assert_eq!(Table::parse_csv("0,0,1\n").unwrap_err().line, 1);
         assert_eq!(Table::parse_csv("0,0\n1,nan\n").unwrap_err().line, 2);
-        assert_eq!(Table::parse_csv("0,0\n1,1\n1,2\n1,3\n").unwrap_err().line, 4);
+        assert_eq!(
+            Table::parse_csv("0,0\n1,1\n1,2\n1,3\n").unwrap_err().line,
+            4
+        );
         assert!(Table::parse_csv("t,v\n").is_err());
     }
 }

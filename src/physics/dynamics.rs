@@ -184,26 +184,52 @@ mod tests {
         let p = Params::default();
         let m = p.m();
         let mpl = p.m_p * p.l_p;
-        for &(theta, pd, td, tau) in &[(0.4, 2.0, -3.0, 0.1), (2.9, -10.0, 40.0, -0.376), (-1.2, 0.0, 0.0, 0.2)] {
+        for &(theta, pd, td, tau) in &[
+            (0.4, 2.0, -3.0, 0.1),
+            (2.9, -10.0, 40.0, -0.376),
+            (-1.2, 0.0, 0.0, 0.2),
+        ] {
             let s = state(theta, pd, td);
             let (sn, cs) = f64::sin_cos(theta);
             // Rolling: residuals of both equations.
             let a = rolling(&p, &s, tau);
-            let r1 = (p.i_o + m * p.r * p.r) * a.phi_dd + mpl * p.r * (-a.theta_dd * cs + td * td * sn) + tau;
+            let r1 = (p.i_o + m * p.r * p.r) * a.phi_dd
+                + mpl * p.r * (-a.theta_dd * cs + td * td * sn)
+                + tau;
             let r2 = mpl * p.l_p * a.theta_dd + mpl * (-p.r * a.phi_dd * cs + p.g * sn) - tau;
             assert!(r1.abs() < 1e-12 && r2.abs() < 1e-12, "{r1} {r2}");
             // Flight: the 4×4 system [phi'', theta'', x'', y''] by LU.
             let mm = Matrix4::new(
-                p.i_o, 0.0, 0.0, 0.0,
-                0.0, mpl * p.l_p, -mpl * cs, mpl * sn,
-                0.0, -mpl * cs, m, 0.0,
-                0.0, mpl * sn, 0.0, m,
+                p.i_o,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                mpl * p.l_p,
+                -mpl * cs,
+                mpl * sn,
+                0.0,
+                -mpl * cs,
+                m,
+                0.0,
+                0.0,
+                mpl * sn,
+                0.0,
+                m,
             );
-            let b = Vector4::new(-tau, tau - mpl * p.g * sn, -mpl * td * td * sn, -mpl * td * td * cs - m * p.g);
+            let b = Vector4::new(
+                -tau,
+                tau - mpl * p.g * sn,
+                -mpl * td * td * sn,
+                -mpl * td * td * cs - m * p.g,
+            );
             let q = mm.lu().solve(&b).unwrap();
             let f = flight(&p, &s, tau);
             for (got, want) in [f.phi_dd, f.theta_dd, f.x_dd, f.y_dd].iter().zip(q.iter()) {
-                assert!((got - want).abs() < 1e-9 * (1.0 + want.abs()), "{got} vs {want}");
+                assert!(
+                    (got - want).abs() < 1e-9 * (1.0 + want.abs()),
+                    "{got} vs {want}"
+                );
             }
         }
     }

@@ -76,8 +76,9 @@ fn err(field: &str, reason: impl Into<String>) -> ParamError {
 
 impl Params {
     /// Interface names of all physical parameters, in table order.
-    pub const NAMES: [&'static str; 9] =
-        ["m_o", "m_p", "R", "l_p", "I_o", "g", "k_p", "tau_max", "K_t"];
+    pub const NAMES: [&'static str; 9] = [
+        "m_o", "m_p", "R", "l_p", "I_o", "g", "k_p", "tau_max", "K_t",
+    ];
 
     /// Total mass `m = m_o + m_p`.
     pub fn m(&self) -> f64 {
@@ -189,7 +190,10 @@ mod tests {
         let mut p = Params::default();
         p.set("K_t", f64::NAN).unwrap();
         assert_eq!(p.validate().unwrap_err().field, "K_t");
-        assert_eq!(Params::default().set("nope", 1.0).unwrap_err().field, "nope");
+        assert_eq!(
+            Params::default().set("nope", 1.0).unwrap_err().field,
+            "nope"
+        );
     }
 
     #[test]

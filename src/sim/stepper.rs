@@ -104,7 +104,9 @@ pub enum StepError {
 impl fmt::Display for StepError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            StepError::BadStepSize(h) => write!(f, "communication step must be positive and finite, got {h}"),
+            StepError::BadStepSize(h) => {
+                write!(f, "communication step must be positive and finite, got {h}")
+            }
             StepError::BadInput(n, v) => write!(f, "input `{n}` must be finite, got {v}"),
             StepError::Terminated(t) => write!(f, "the run ended at the landing at t = {t} s"),
             StepError::StepSizeUnderflow(t) => write!(f, "step size underflow at t = {t} s"),
@@ -204,7 +206,10 @@ impl Stepper {
 
     pub fn with_inputs(cfg: Config, inputs: Inputs) -> Result<Stepper, ParamError> {
         cfg.validate()?;
-        for (n, v) in [("psi_dot_ref", inputs.psi_dot_ref), ("tau_cmd", inputs.tau_cmd)] {
+        for (n, v) in [
+            ("psi_dot_ref", inputs.psi_dot_ref),
+            ("tau_cmd", inputs.tau_cmd),
+        ] {
             if !v.is_finite() {
                 return Err(ParamError {
                     field: n.into(),
@@ -242,7 +247,15 @@ impl Stepper {
         s.settle_mode();
         let (seg, t_bp) = s.segment(0.0);
         let sys = |t: f64, y: &State| s.rhs(s.cur.mode, seg, t, y);
-        s.cur.h = dopri5::initial_step(&sys, 0.0, &s.cur.y, &s.cur.f, s.cfg.rtol, s.cfg.rtol, t_bp.min(0.1));
+        s.cur.h = dopri5::initial_step(
+            &sys,
+            0.0,
+            &s.cur.y,
+            &s.cur.f,
+            s.cfg.rtol,
+            s.cfg.rtol,
+            t_bp.min(0.1),
+        );
         s.commit_events();
         Ok(s)
     }
@@ -305,7 +318,10 @@ impl Stepper {
         if self.cur.t <= self.t_comm {
             return self.outputs_at_point(&self.cur);
         }
-        let last = self.last.as_ref().expect("a step covers the communication point");
+        let last = self
+            .last
+            .as_ref()
+            .expect("a step covers the communication point");
         let y = last.dense.eval(self.t_comm);
         let b = &last.before;
         self.outputs_at(self.t_comm, &y, b.mode, b.jumps)
@@ -345,7 +361,9 @@ impl Stepper {
 
     fn commit_events(&mut self) {
         let start = self.reported;
-        while self.reported < self.events.len() && self.events[self.reported].outputs.time <= self.t_comm {
+        while self.reported < self.events.len()
+            && self.events[self.reported].outputs.time <= self.t_comm
+        {
             self.reported += 1;
         }
         self.new_events = (start, self.reported);
@@ -373,7 +391,15 @@ impl Stepper {
                 let (seg, _) = self.segment(self.cur.t);
                 let mode = self.cur.mode;
                 let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
-                let s = dopri5::step(&sys, self.cur.t, &self.cur.y, &self.cur.f, h, self.cfg.rtol, self.cfg.rtol);
+                let s = dopri5::step(
+                    &sys,
+                    self.cur.t,
+                    &self.cur.y,
+                    &self.cur.f,
+                    h,
+                    self.cfg.rtol,
+                    self.cfg.rtol,
+                );
                 self.stats.rhs_evals += 6;
                 self.last = Some(LastStep {
                     before: self.cur,
@@ -402,7 +428,8 @@ impl Stepper {
 
     #[inline]
     fn torque(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> f64 {
-        mode.sat.apply(self.demand(seg, t, y), self.cfg.params.tau_max)
+        mode.sat
+            .apply(self.demand(seg, t, y), self.cfg.params.tau_max)
     }
 
     #[inline]
@@ -422,7 +449,15 @@ impl Stepper {
     fn outputs_at(&self, t: f64, y: &State, mode: Mode, jumps: u32) -> Outputs {
         let (seg, _) = self.segment(t);
         let tau = self.torque(mode, seg, t, y);
-        Outputs::compute(&self.cfg.params, t, y, mode.contact, jumps, tau, self.psi_dot_target(seg, t))
+        Outputs::compute(
+            &self.cfg.params,
+            t,
+            y,
+            mode.contact,
+            jumps,
+            tau,
+            self.psi_dot_target(seg, t),
+        )
     }
 
     fn outputs_at_point(&self, p: &Point) -> Outputs {
@@ -437,7 +472,9 @@ impl Stepper {
         let u = self.demand(seg, self.cur.t, &self.cur.y);
         self.cur.mode.sat = Saturation::of(u, self.cfg.params.tau_max);
         if self.cur.mode.contact == Contact::Rolling {
-            if self.switch_value(Switch::Liftoff, self.cur.mode, seg, self.cur.t, &self.cur.y) <= 0.0 {
+            if self.switch_value(Switch::Liftoff, self.cur.mode, seg, self.cur.t, &self.cur.y)
+                <= 0.0
+            {
                 self.lift_off();
             }
         }
@@ -568,7 +605,11 @@ impl Stepper {
                 ga = ga.min(0.0);
             }
             for k in 1..=SAMPLES {
-                let tk = if k == SAMPLES { t1 } else { t0 + h * k as f64 / SAMPLES as f64 };
+                let tk = if k == SAMPLES {
+                    t1
+                } else {
+                    t0 + h * k as f64 / SAMPLES as f64
+                };
                 if let Some((te, _)) = first {
                     if ta >= te {
                         break;
@@ -596,7 +637,11 @@ impl Stepper {
                 if tk > t_cut {
                     break;
                 }
-                let yk = if k == SAMPLES { step.y1[ix::Y] } else { step.dense.eval(tk)[ix::Y] };
+                let yk = if k == SAMPLES {
+                    step.y1[ix::Y]
+                } else {
+                    step.dense.eval(tk)[ix::Y]
+                };
                 self.cur.max_penetration = self.cur.max_penetration.max(-yk);
                 if yk > 0.0 {
                     self.cur.risen = true;
@@ -609,13 +654,19 @@ impl Stepper {
                 let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
                 let s = dopri5::step(&sys, t0, &before.y, &before.f, te - t0, rtol, rtol);
                 self.stats.rhs_evals += 6;
-                self.last = Some(LastStep { before, dense: s.dense });
+                self.last = Some(LastStep {
+                    before,
+                    dense: s.dense,
+                });
                 self.cur.t = te;
                 self.cur.y = s.y1;
                 self.apply_switch(sw);
             }
             Some((_, sw)) => {
-                self.last = Some(LastStep { before, dense: step.dense });
+                self.last = Some(LastStep {
+                    before,
+                    dense: step.dense,
+                });
                 self.cur.t = t1;
                 self.cur.y = step.y1;
                 self.apply_switch(sw);
@@ -624,7 +675,10 @@ impl Stepper {
                 }
             }
             None => {
-                self.last = Some(LastStep { before, dense: step.dense });
+                self.last = Some(LastStep {
+                    before,
+                    dense: step.dense,
+                });
                 self.cur.t = t1;
                 self.cur.y = step.y1;
                 self.cur.f = step.f1;
@@ -653,7 +707,9 @@ impl Stepper {
         if matches!(sw, Switch::SatUp | Switch::SatLo | Switch::SatExit) {
             // A torque change (saturation) can itself end the contact.
             if self.cur.mode.contact == Contact::Rolling {
-                if self.switch_value(Switch::Liftoff, self.cur.mode, seg, self.cur.t, &self.cur.y) <= 0.0 {
+                if self.switch_value(Switch::Liftoff, self.cur.mode, seg, self.cur.t, &self.cur.y)
+                    <= 0.0
+                {
                     self.lift_off();
                 }
             }

@@ -1,0 +1,202 @@
+//! `wheelbot simulate` end to end: files written, exact event rows, the
+//! summary, a user's reference file, and clear errors for bad input.
+
+use std::process::Command;
+
+fn wheelbot(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    (
+        header,
+        lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect(),
+    )
+}
+
+#[test]
+fn vertical_jump_writes_csv_plot_and_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, plot, sum) = (
+        dir.path().join("r.csv"),
+        dir.path().join("r.svg"),
+        dir.path().join("s.json"),
+    );
+    let o = wheelbot(&[
+        "simulate",
+        "--reference",
+        "vertical-jump",
+        "--out",
+        out.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+        "--summary-json",
+        sum.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
+    for k in [
+        "liftoff_time",
+        "landing_time",
+        "landing_x",
+        "apex_y",
+        "apex_body_lengths",
+        "jumps",
+        "end_time",
+    ] {
+        assert!(s.get(k).is_some(), "summary lacks {k}");
+    }
+    let (lo, land) = (
+        s["liftoff_time"].as_f64().unwrap(),
+        s["landing_time"].as_f64().unwrap(),
+    );
+    // The jump is after the swing starts at 5.2 s, and short.
+    assert!(lo > 5.2 && land > lo && land - lo < 0.5);
+    assert_eq!(s["end_time"].as_f64().unwrap(), land);
+    assert_eq!(s["jumps"], 1);
+    let r = 0.076;
+    assert!(
+        (s["apex_body_lengths"].as_f64().unwrap() - s["apex_y"].as_f64().unwrap() / (2.0 * r))
+            .abs()
+            < 1e-15
+    );
+
+    let (header, rows) = csv(&out);
+    assert_eq!(header[0], "time");
+    for name in [
+        "x",
+        "y",
+        "phi",
+        "theta",
+        "psi",
+        "x_dot",
+        "y_dot",
+        "phi_dot",
+        "theta_dot",
+        "psi_dot",
+        "x_com",
+        "y_com",
+        "tau",
+        "I_q",
+        "lambda_1",
+        "lambda_2",
+        "phase",
+        "jumps",
+        "energy",
+        "motor_work",
+        "event",
+    ] {
+        assert!(header.iter().any(|h| h == name), "CSV lacks {name}");
+    }
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    let ev: Vec<&Vec<String>> = rows
+        .iter()
+        .filter(|r| !r[col("event")].is_empty())
+        .collect();
+    assert_eq!(ev.first().unwrap()[col("event")], "liftoff");
+    assert_eq!(ev.last().unwrap()[col("event")], "landing");
+    assert_eq!(ev[0][0].parse::<f64>().unwrap(), lo);
+    assert_eq!(rows.last().unwrap()[0].parse::<f64>().unwrap(), land);
+    // Grid rows every millisecond, in time order with the event rows.
+    let times: Vec<f64> = rows.iter().map(|r| r[0].parse().unwrap()).collect();
+    assert!(times.windows(2).all(|w| w[0] <= w[1]));
+    let grid = rows.iter().filter(|r| r[col("event")].is_empty()).count();
+    assert_eq!(grid, (land * 1000.0).floor() as usize + 1);
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("normal reaction") && svg.contains("paths"));
+}
+
+#[test]
+fn summary_to_stdout_and_set_changes_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "simulate",
+            "--out",
+            out.to_str().unwrap(),
+            "--summary-json",
+            "-",
+        ];
+        a.extend_from_slice(extra);
+        let o = wheelbot(&a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let base = run(&[]);
+    // A stronger motor jumps higher.
+    let strong = run(&["--set", "tau_max=0.6"]);
+    assert!(strong["apex_y"].as_f64() > base["apex_y"].as_f64());
+    let horizontal = run(&["--reference", "horizontal-jump"]);
+    assert!(horizontal["liftoff_time"].as_f64().unwrap() < 4.75);
+}
+
+#[test]
+fn reference_file_reproduces_the_built_in_profile() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("ref.csv");
+    std::fs::write(
+        &f,
+        "time,psi_dot_ref\n0,0\n5,-10\n5,-40\n5.2,-40\n5.2,200\n",
+    )
+    .unwrap();
+    let get = |extra: &[&str]| {
+        let mut a: Vec<String> = vec![
+            "simulate".into(),
+            "--out".into(),
+            dir.path().join("x.csv").to_str().unwrap().to_string(),
+            "--summary-json".into(),
+            "-".into(),
+        ];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        let a: Vec<&str> = a.iter().map(|s| s.as_str()).collect();
+        let o = wheelbot(&a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let a = get(&[]);
+    let b = get(&["--reference-file", f.to_str().unwrap()]);
+    let d = (a["liftoff_time"].as_f64().unwrap() - b["liftoff_time"].as_f64().unwrap()).abs();
+    assert!(d < 1e-9, "lift-off differs by {d}");
+}
+
+#[test]
+fn bad_values_and_files_get_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never.csv");
+    let o_arg = out.to_str().unwrap();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "0,0\n2,1\n1,1\n").unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--set", "l_p=0.2"], "l_p"),
+        (vec!["--set", "m_p=-1"], "m_p"),
+        (vec!["--set", "rtol=0"], "rtol"),
+        (vec!["--set", "nope=1"], "unknown parameter `nope`"),
+        (vec!["--set", "g"], "NAME=VALUE"),
+        (vec!["--set", "g=abc"], "not a number"),
+        (vec!["--reference-file", bad.to_str().unwrap()], "line 3"),
+        (
+            vec!["--reference-file", "/nonexistent/ref.csv"],
+            "/nonexistent/ref.csv",
+        ),
+        (vec!["--dt", "0"], "output interval"),
+    ];
+    for (extra, needle) in cases {
+        let mut a = vec!["simulate", "--out", o_arg];
+        a.extend_from_slice(&extra);
+        let o = wheelbot(&a);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?} should fail");
+        assert!(err.contains(needle), "{extra:?}: `{err}` lacks `{needle}`");
+        assert!(!out.exists(), "{extra:?} wrote output");
+    }
+}
