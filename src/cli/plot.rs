@@ -23,7 +23,7 @@ pub fn paper_figure(rows: &[Row], r: f64, path: &Path) -> Result<(), String> {
         return Err("nothing to plot".into());
     }
     let t: Getter = |o| o.time;
-    let panels = vec![
+    let panels = [
         Panel {
             title: "(a) paths",
             x_label: "x (m)",

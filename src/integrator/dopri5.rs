@@ -199,8 +199,11 @@ mod tests {
     use super::*;
     use nalgebra::Vector2;
 
+    /// y0' = -y0², y1' = y0 from (1, 0): y0 = 1/(1+t), y1 = ln(1+t).
+    /// Nonlinear on purpose: on linear problems the DP5 continuous extension
+    /// is one order better than in general, and would hide its true order.
     fn osc(_t: f64, y: &Vector2<f64>) -> Vector2<f64> {
-        Vector2::new(y[1], -y[0])
+        Vector2::new(-y[0] * y[0], y[0])
     }
 
     /// Local error of the step is O(h^6) and of the dense output O(h^5):
@@ -211,17 +214,18 @@ mod tests {
         let f0 = osc(0.0, &y0);
         let errs = |h: f64| {
             let s = step(&osc, 0.0, &y0, &f0, h, 1e-6, 1e-6);
-            let e_end = (s.y1[0] - h.cos()).abs();
+            let exact = |t: f64| Vector2::new(1.0 / (1.0 + t), (1.0 + t).ln());
+            let e_end = (s.y1 - exact(h)).norm();
             let tm = 0.37 * h;
-            let e_mid = (s.dense.eval(tm)[0] - tm.cos()).abs();
+            let e_mid = (s.dense.eval(tm) - exact(tm)).norm();
             (e_end, e_mid)
         };
-        let (a1, b1) = errs(0.2);
-        let (a2, b2) = errs(0.1);
+        let (a1, b1) = errs(0.04);
+        let (a2, b2) = errs(0.02);
         let p_end = (a1 / a2).log2();
         let p_mid = (b1 / b2).log2();
-        assert!(p_end > 5.7 && p_end < 6.3, "step order {p_end}");
-        assert!(p_mid > 4.7 && p_mid < 5.5, "dense order {p_mid}");
+        assert!(p_end > 5.5 && p_end < 6.5, "step order {p_end}");
+        assert!(p_mid > 4.5 && p_mid < 5.5, "dense order {p_mid}");
         // The continuous extension reproduces the step's ends.
         let s = step(&osc, 0.0, &y0, &f0, 0.1, 1e-6, 1e-6);
         assert!((s.dense.eval(0.0) - y0).norm() < 1e-15);

@@ -471,15 +471,20 @@ impl Stepper {
         let (seg, _) = self.segment(self.cur.t);
         let u = self.demand(seg, self.cur.t, &self.cur.y);
         self.cur.mode.sat = Saturation::of(u, self.cfg.params.tau_max);
-        if self.cur.mode.contact == Contact::Rolling {
-            if self.switch_value(Switch::Liftoff, self.cur.mode, seg, self.cur.t, &self.cur.y)
-                <= 0.0
-            {
-                self.lift_off();
-            }
-        }
+        self.lift_off_if_due(seg);
         self.cur.f = self.rhs(self.cur.mode, seg, self.cur.t, &self.cur.y);
         self.stats.rhs_evals += 1;
+    }
+
+    /// Lifts off now if rolling and the contact can no longer hold (the
+    /// switching function is already at or below zero).
+    fn lift_off_if_due(&mut self, seg: Segment) {
+        if self.cur.mode.contact == Contact::Rolling
+            && self.switch_value(Switch::Liftoff, self.cur.mode, seg, self.cur.t, &self.cur.y)
+                <= 0.0
+        {
+            self.lift_off();
+        }
     }
 
     fn record(&mut self, kind: EventKind) {
@@ -706,13 +711,7 @@ impl Stepper {
         let (seg, _) = self.segment(self.cur.t);
         if matches!(sw, Switch::SatUp | Switch::SatLo | Switch::SatExit) {
             // A torque change (saturation) can itself end the contact.
-            if self.cur.mode.contact == Contact::Rolling {
-                if self.switch_value(Switch::Liftoff, self.cur.mode, seg, self.cur.t, &self.cur.y)
-                    <= 0.0
-                {
-                    self.lift_off();
-                }
-            }
+            self.lift_off_if_due(seg);
         }
         self.cur.f = self.rhs(self.cur.mode, seg, self.cur.t, &self.cur.y);
         self.stats.rhs_evals += 1;

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Every test: formatting, lints, the Rust tests of the whole workspace and
+# the Python (fmpy) tests of the FMU. Works on a fresh machine with the Rust
+# toolchain and python3; the venv is made here.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if [ ! -x .venv/bin/python ]; then
+    python3 -m venv .venv
+fi
+.venv/bin/pip install -q --disable-pip-version-check -r requirements-test.txt
+export WHEELBOT_PYTHON="$PWD/.venv/bin/python"
+
+cargo fmt --all --check
+cargo clippy --workspace --all-targets -- -D warnings
+# The FMU first: the importer's tests and the Python tests load it.
+cargo run --release -q -p fmu
+cargo test --release --workspace
+if ls tests/python/test_*.py >/dev/null 2>&1; then
+    .venv/bin/python -m pytest -q tests/python
+fi
+echo "all tests passed"
