@@ -1,0 +1,100 @@
+//! `cargo run --release -p fmu`: packs `target/fmu/WheelPendulum.fmu` from
+//! the shared library cargo built next to this program.
+//!
+//! `-- --check` instead compares the checked-in
+//! `modelDescription/modelDescription.xml` with the generated one;
+//! `-- --update` rewrites it.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use wheel_pendulum::model_description::{documentation_html, xml, MODEL_IDENTIFIER};
+use zip::write::SimpleFileOptions;
+use zip::{CompressionMethod, ZipWriter};
+
+/// modelDescription/modelDescription.xml in the source tree.
+fn checked_in() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("modelDescription")
+        .join("modelDescription.xml")
+}
+
+fn pack(so: &Path, fmu: &Path) -> Result<(), String> {
+    let binary = fs::read(so).map_err(|e| format!("cannot read {}: {e}", so.display()))?;
+    let file =
+        fs::File::create(fmu).map_err(|e| format!("cannot create {}: {e}", fmu.display()))?;
+    let mut z = ZipWriter::new(file);
+    let opts = SimpleFileOptions::default().compression_method(CompressionMethod::Deflated);
+    let doc = documentation_html();
+    let entries: [(String, &[u8]); 3] = [
+        ("modelDescription.xml".into(), xml().as_bytes()),
+        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &binary),
+        ("documentation/index.html".into(), doc.as_bytes()),
+    ];
+    for (name, data) in entries {
+        z.start_file(name.as_str(), opts)
+            .and_then(|_| z.write_all(data).map_err(Into::into))
+            .map_err(|e| format!("cannot write {name} into {}: {e}", fmu.display()))?;
+    }
+    z.finish()
+        .map_err(|e| format!("cannot finish {}: {e}", fmu.display()))?;
+    Ok(())
+}
+
+fn run() -> Result<(), String> {
+    let arg = std::env::args().nth(1);
+    match arg.as_deref() {
+        Some("--check") => {
+            let on_disk = fs::read_to_string(checked_in()).unwrap_or_default();
+            if on_disk != xml() {
+                return Err(format!(
+                    "{} differs from the generated model description; run `cargo run -p fmu -- --update`",
+                    checked_in().display()
+                ));
+            }
+            println!("{} is up to date", checked_in().display());
+            return Ok(());
+        }
+        Some("--update") => {
+            fs::write(checked_in(), xml()).map_err(|e| e.to_string())?;
+            println!("wrote {}", checked_in().display());
+            return Ok(());
+        }
+        Some(a) => {
+            return Err(format!(
+                "unknown argument `{a}` (expected --check or --update)"
+            ))
+        }
+        None => {}
+    }
+    // Cargo puts the cdylib of this package next to this executable
+    // (target/<profile>/), and the FMU goes to target/fmu/.
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let dir = exe.parent().ok_or("executable has no directory")?;
+    let so = dir.join("libwheel_pendulum.so");
+    let target = dir.parent().ok_or("no target directory")?;
+    let out_dir = target.join("fmu");
+    fs::create_dir_all(&out_dir).map_err(|e| e.to_string())?;
+    let fmu = out_dir.join(format!("{MODEL_IDENTIFIER}.fmu"));
+    pack(&so, &fmu)?;
+    if fs::read_to_string(checked_in()).ok().as_deref() != Some(xml()) {
+        eprintln!(
+            "warning: {} differs from the generated one; run `cargo run -p fmu -- --update`",
+            checked_in().display()
+        );
+    }
+    println!("{}", fmu.display());
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fmu: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

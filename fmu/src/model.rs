@@ -1,0 +1,571 @@
+//! The FMU's model: the FMI state machine, the variables' values and the
+//! stepper, with every rule of FMI 2.0 Co-Simulation that concerns values
+//! and time. No C types here (those are in `exports`), so it can be tested
+//! and reasoned about as plain Rust; errors are messages for the log.
+//!
+//! A `Model` is exactly what an FMU state (fmi2GetFMUstate) captures: it is
+//! Clone + serde, and the stepper inside continues bit for bit from a copy.
+
+use crate::variables::{self, Causality, Slot, VarType, Variable};
+use serde::{Deserialize, Serialize};
+use wheelbot::control::{ControlMode, Profile, Reference};
+use wheelbot::physics::Params;
+use wheelbot::sim::{Config, Event, EventKind, Inputs, Outputs, StepError, Stepper};
+
+/// States of an FMI 2.0 Co-Simulation instance (the synchronous subset:
+/// this FMU never returns fmi2Pending, so there is no stepInProgress or
+/// stepCanceled).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Mode {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    /// After fmi2Discard: here, the run ended at the first landing.
+    StepFailed,
+    Terminated,
+    Error,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Instantiated => "Instantiated",
+            Mode::InitializationMode => "InitializationMode",
+            Mode::StepComplete => "StepComplete",
+            Mode::StepFailed => "StepFailed",
+            Mode::Terminated => "Terminated",
+            Mode::Error => "Error",
+        }
+    }
+
+    /// Bit for allowed-state masks.
+    pub const fn bit(self) -> u32 {
+        1 << (self as u32)
+    }
+}
+
+/// A start or current value of a scalar variable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i32),
+}
+
+/// What a successful fmi2DoStep did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReport {
+    /// Events located inside the step, in time order.
+    pub events: Vec<Event>,
+    /// The run ended (first landing) inside the step, at `time`.
+    pub ended: bool,
+    /// The time reached: `currentCommunicationPoint + h`, or the landing.
+    pub time: f64,
+}
+
+pub type Res<T> = Result<T, String>;
+
+/// Outputs hold this until the event happened.
+pub const NOT_YET: f64 = -1.0;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Model {
+    pub mode: Mode,
+    params: Params,
+    rtol: f64,
+    /// `rtol` was set through fmi2SetReal: the experiment's tolerance must
+    /// not override it.
+    rtol_set: bool,
+    reference: i32,
+    control_mode: i32,
+    inputs: Inputs,
+    stop_time: Option<f64>,
+    /// The communication time as the master knows it (the stepper's own
+    /// clock may differ from it in the last bit).
+    time: f64,
+    stepper: Option<Stepper>,
+    liftoff_time: f64,
+    landing_time: f64,
+    ended: bool,
+}
+
+impl Default for Model {
+    fn default() -> Self {
+        Model::new()
+    }
+}
+
+fn reference_of(code: i32) -> Reference {
+    match code {
+        1 => Reference::Profile(Profile::VerticalJump),
+        2 => Reference::Profile(Profile::HorizontalJump),
+        _ => Reference::Input,
+    }
+}
+
+fn control_of(code: i32) -> ControlMode {
+    match code {
+        0 => ControlMode::Torque,
+        _ => ControlMode::Proportional,
+    }
+}
+
+fn lookup(vr: u32, ty: VarType) -> Res<&'static Variable> {
+    let v = variables::by_vr(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+    if v.ty != ty {
+        return Err(format!(
+            "value reference {vr} (`{}`) is of type {}, not {}",
+            v.name,
+            v.ty.xml_name(),
+            ty.xml_name()
+        ));
+    }
+    Ok(v)
+}
+
+impl Model {
+    /// The model right after fmi2Instantiate (or fmi2Reset): every variable
+    /// at the start value of modelDescription.xml. The FMU applies these
+    /// itself; a master need not set them.
+    pub fn new() -> Model {
+        let cfg = Config::default();
+        Model {
+            mode: Mode::Instantiated,
+            params: cfg.params,
+            rtol: cfg.rtol,
+            rtol_set: false,
+            reference: 0,
+            control_mode: 1,
+            inputs: Inputs::default(),
+            stop_time: None,
+            time: 0.0,
+            stepper: None,
+            liftoff_time: NOT_YET,
+            landing_time: NOT_YET,
+            ended: false,
+        }
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The run ended at the first landing (fmi2Terminated status).
+    pub fn ended(&self) -> bool {
+        self.ended
+    }
+
+    pub fn stepper(&self) -> Option<&Stepper> {
+        self.stepper.as_ref()
+    }
+
+    /// The configuration the current parameter values describe.
+    pub fn config(&self) -> Config {
+        Config {
+            params: self.params,
+            reference: reference_of(self.reference),
+            control: control_of(self.control_mode),
+            rtol: self.rtol,
+        }
+    }
+
+    /// Value of a parameter or input (what it holds now; the start value on
+    /// a fresh model). Outputs have none: see [`Model::get_reals`].
+    pub fn stored(&self, v: &Variable) -> Option<Value> {
+        Some(match v.slot {
+            Slot::Param => Value::Real(self.params.get(v.name)?),
+            Slot::Rtol => Value::Real(self.rtol),
+            Slot::Reference => Value::Integer(self.reference),
+            Slot::ControlMode => Value::Integer(self.control_mode),
+            Slot::PsiDotRef => Value::Real(self.inputs.psi_dot_ref),
+            Slot::TauCmd => Value::Real(self.inputs.tau_cmd),
+            _ => return None,
+        })
+    }
+
+    /// Outputs at the current time. Before fmi2ExitInitializationMode they
+    /// are those the current parameters give at t = 0 (FMI lets a master
+    /// read outputs in Initialization Mode).
+    fn outputs(&self) -> Res<Outputs> {
+        match &self.stepper {
+            Some(s) => Ok(s.outputs()),
+            None => Stepper::with_inputs(self.config(), self.inputs)
+                .map(|s| s.outputs())
+                .map_err(|e| format!("outputs are undefined: {e}")),
+        }
+    }
+
+    /// May `v` be set in the current state? (FMI 2.0, CS state table.)
+    fn check_settable(&self, v: &Variable) -> Res<()> {
+        match v.causality {
+            Causality::Output => Err(format!("`{}` is an output: it cannot be set", v.name)),
+            Causality::Parameter => match self.mode {
+                Mode::Instantiated | Mode::InitializationMode => Ok(()),
+                m => Err(format!(
+                    "`{}` is a fixed parameter: it can be set only before fmi2ExitInitializationMode (state is {})",
+                    v.name,
+                    m.name()
+                )),
+            },
+            Causality::Input => match self.mode {
+                Mode::Instantiated | Mode::InitializationMode | Mode::StepComplete => Ok(()),
+                m => Err(format!("input `{}` cannot be set in state {}", v.name, m.name())),
+            },
+        }
+    }
+
+    /// fmi2SetReal. All or nothing: every pair is checked before any is set.
+    pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Res<()> {
+        for (&vr, &x) in vrs.iter().zip(values) {
+            let v = lookup(vr, VarType::Real)?;
+            self.check_settable(v)?;
+            if !x.is_finite() {
+                return Err(format!("`{}` must be finite, got {x}", v.name));
+            }
+        }
+        for (&vr, &x) in vrs.iter().zip(values) {
+            let v = lookup(vr, VarType::Real)?;
+            match v.slot {
+                Slot::Param => self.params.set(v.name, x).map_err(|e| e.to_string())?,
+                Slot::Rtol => {
+                    self.rtol = x;
+                    self.rtol_set = true;
+                }
+                Slot::PsiDotRef => self.inputs.psi_dot_ref = x,
+                Slot::TauCmd => self.inputs.tau_cmd = x,
+                _ => unreachable!("check_settable lets only parameters and inputs through"),
+            }
+        }
+        if let Some(s) = &mut self.stepper {
+            // Finite, checked above: the stepper accepts them.
+            s.set_inputs(self.inputs).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+
+    /// fmi2SetInteger. All or nothing, as `set_reals`.
+    pub fn set_integers(&mut self, vrs: &[u32], values: &[i32]) -> Res<()> {
+        for (&vr, &x) in vrs.iter().zip(values) {
+            let v = lookup(vr, VarType::Integer)?;
+            self.check_settable(v)?;
+            if let Some((lo, hi)) = v.range {
+                if !(lo..=hi).contains(&x) {
+                    return Err(format!("`{}` must be within {lo}..{hi}, got {x}", v.name));
+                }
+            }
+        }
+        for (&vr, &x) in vrs.iter().zip(values) {
+            match lookup(vr, VarType::Integer)?.slot {
+                Slot::Reference => self.reference = x,
+                Slot::ControlMode => self.control_mode = x,
+                _ => unreachable!("the only settable Integers are the two parameters"),
+            }
+        }
+        Ok(())
+    }
+
+    /// fmi2GetReal into `out` (same length as `vrs`).
+    pub fn get_reals(&self, vrs: &[u32], out: &mut [f64]) -> Res<()> {
+        let vars = vrs
+            .iter()
+            .map(|&vr| lookup(vr, VarType::Real))
+            .collect::<Res<Vec<_>>>()?;
+        let needs_outputs = vars.iter().any(|v| v.slot == Slot::Output);
+        let o = if needs_outputs {
+            Some(self.outputs()?)
+        } else {
+            None
+        };
+        for (v, slot) in vars.iter().zip(out.iter_mut()) {
+            *slot = match v.slot {
+                Slot::Output => o
+                    .as_ref()
+                    .and_then(|o| o.real(v.name))
+                    .expect("table outputs are Outputs::REAL_NAMES"),
+                Slot::LiftoffTime => self.liftoff_time,
+                Slot::LandingTime => self.landing_time,
+                _ => match self.stored(v) {
+                    Some(Value::Real(x)) => x,
+                    _ => unreachable!("Real parameters and inputs are stored"),
+                },
+            };
+        }
+        Ok(())
+    }
+
+    /// fmi2GetInteger into `out`.
+    pub fn get_integers(&self, vrs: &[u32], out: &mut [i32]) -> Res<()> {
+        let vars = vrs
+            .iter()
+            .map(|&vr| lookup(vr, VarType::Integer))
+            .collect::<Res<Vec<_>>>()?;
+        let needs_outputs = vars.iter().any(|v| v.causality == Causality::Output);
+        let o = if needs_outputs {
+            Some(self.outputs()?)
+        } else {
+            None
+        };
+        for (v, slot) in vars.iter().zip(out.iter_mut()) {
+            *slot = match (v.slot, &o) {
+                (Slot::Phase, Some(o)) => o.phase as i32,
+                (Slot::Jumps, Some(o)) => i32::try_from(o.jumps).unwrap_or(i32::MAX),
+                _ => match self.stored(v) {
+                    Some(Value::Integer(x)) => x,
+                    _ => unreachable!("Integer parameters are stored"),
+                },
+            };
+        }
+        Ok(())
+    }
+
+    /// fmi2SetupExperiment. The model's clock (and its built-in profiles)
+    /// starts at 0, so another start time is refused rather than silently
+    /// shifting the profiles. A given tolerance becomes `rtol` unless `rtol`
+    /// was set explicitly.
+    pub fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Res<()> {
+        if start != 0.0 {
+            return Err(format!(
+                "startTime must be 0 (the model starts at rest at t = 0), got {start}"
+            ));
+        }
+        if let Some(stop) = stop {
+            if !(stop.is_finite() && stop > start) {
+                return Err(format!(
+                    "stopTime must be finite and after startTime, got {stop}"
+                ));
+            }
+        }
+        if let Some(tol) = tolerance {
+            if !self.rtol_set {
+                // Checked with the other parameters at fmi2ExitInitializationMode.
+                self.rtol = tol;
+            }
+        }
+        self.stop_time = stop;
+        Ok(())
+    }
+
+    pub fn enter_initialization_mode(&mut self) {
+        self.mode = Mode::InitializationMode;
+    }
+
+    /// Validates the parameters (the core's rules; the error names the
+    /// variable) and builds the stepper at t = 0. On error the instance
+    /// stays in Initialization Mode, so a master may correct and retry.
+    pub fn exit_initialization_mode(&mut self) -> Res<()> {
+        let s = Stepper::with_inputs(self.config(), self.inputs).map_err(|e| e.to_string())?;
+        self.time = s.time();
+        self.stepper = Some(s);
+        self.mode = Mode::StepComplete;
+        Ok(())
+    }
+
+    /// fmi2DoStep from `ccp` over `h`, holding the inputs. Events inside the
+    /// step are located by the stepper. At the first landing the run ends:
+    /// the report says so and the state becomes StepFailed (the caller
+    /// answers fmi2Discard with fmi2Terminated = true).
+    pub fn do_step(&mut self, ccp: f64, h: f64) -> Res<StepReport> {
+        if self.mode != Mode::StepComplete {
+            return Err(format!(
+                "fmi2DoStep is not allowed in state {}",
+                self.mode.name()
+            ));
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!(
+                "communicationStepSize must be positive and finite, got {h}"
+            ));
+        }
+        let tol = 1e-9 * self.time.abs().max(1.0);
+        if !ccp.is_finite() || (ccp - self.time).abs() > tol {
+            return Err(format!(
+                "currentCommunicationPoint {ccp} does not match the instance's time {}",
+                self.time
+            ));
+        }
+        let target = ccp + h;
+        if let Some(stop) = self.stop_time {
+            if target > stop + 1e-9 * stop.abs().max(1.0) {
+                return Err(format!(
+                    "the step would end at t = {target}, after stopTime = {stop}"
+                ));
+            }
+        }
+        let stepper = self.stepper.as_mut().expect("StepComplete has a stepper");
+        let dt = target - stepper.time();
+        if dt.is_nan() || dt <= 0.0 {
+            return Err(format!(
+                "the step to t = {target} is too small to advance the model"
+            ));
+        }
+        let adv = match stepper.advance(dt) {
+            Ok(a) => a,
+            Err(e @ StepError::StepSizeUnderflow(_)) => {
+                // The model cannot go on from here (a master may still
+                // restore an earlier FMU state).
+                self.mode = Mode::Error;
+                return Err(e.to_string());
+            }
+            Err(e) => return Err(e.to_string()),
+        };
+        let events = stepper.new_events().to_vec();
+        for e in &events {
+            let slot = match e.kind {
+                EventKind::Liftoff => &mut self.liftoff_time,
+                EventKind::Landing => &mut self.landing_time,
+                EventKind::Apex => continue,
+            };
+            if *slot == NOT_YET {
+                *slot = e.outputs.time;
+            }
+        }
+        if adv.terminated {
+            self.time = adv.time;
+            self.ended = true;
+            self.mode = Mode::StepFailed;
+        } else {
+            // Exactly the point the master will pass next.
+            self.time = target;
+        }
+        Ok(StepReport {
+            events,
+            ended: adv.terminated,
+            time: self.time,
+        })
+    }
+
+    pub fn terminate(&mut self) {
+        self.mode = Mode::Terminated;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vr(name: &str) -> u32 {
+        variables::by_name(name).unwrap().vr
+    }
+
+    fn real(m: &Model, name: &str) -> f64 {
+        let mut x = [0.0];
+        m.get_reals(&[vr(name)], &mut x).unwrap();
+        x[0]
+    }
+
+    fn initialized(reference: i32) -> Model {
+        let mut m = Model::new();
+        m.set_integers(&[vr("reference")], &[reference]).unwrap();
+        m.setup_experiment(None, 0.0, None).unwrap();
+        m.enter_initialization_mode();
+        m.exit_initialization_mode().unwrap();
+        m
+    }
+
+    #[test]
+    fn start_values_are_the_core_defaults() {
+        let m = Model::new();
+        let p = Params::default();
+        for n in Params::NAMES {
+            assert_eq!(
+                m.stored(variables::by_name(n).unwrap()),
+                Some(Value::Real(p.get(n).unwrap()))
+            );
+        }
+        assert_eq!(
+            m.stored(variables::by_name("rtol").unwrap()),
+            Some(Value::Real(1e-9))
+        );
+        assert_eq!(
+            m.stored(variables::by_name("control_mode").unwrap()),
+            Some(Value::Integer(1))
+        );
+        assert_eq!(
+            m.stored(variables::by_name("reference").unwrap()),
+            Some(Value::Integer(0))
+        );
+    }
+
+    #[test]
+    fn bad_parameters_are_named_at_exit_initialization() {
+        let mut m = Model::new();
+        m.set_reals(&[vr("l_p")], &[0.2]).unwrap();
+        m.enter_initialization_mode();
+        let e = m.exit_initialization_mode().unwrap_err();
+        assert!(e.contains("`l_p`"), "{e}");
+        assert_eq!(m.mode, Mode::InitializationMode);
+        m.set_reals(&[vr("rtol")], &[1.0]).unwrap();
+        m.set_reals(&[vr("l_p")], &[0.05]).unwrap();
+        let e = m.exit_initialization_mode().unwrap_err();
+        assert!(e.contains("`rtol`"), "{e}");
+    }
+
+    #[test]
+    fn refused_values_change_nothing() {
+        let mut m = Model::new();
+        let before = m.clone();
+        assert!(m
+            .set_reals(&[vr("psi_dot_ref"), vr("tau_cmd")], &[1.0, f64::NAN])
+            .is_err());
+        assert!(m.set_reals(&[vr("m_o"), 9999], &[1.0, 1.0]).is_err());
+        assert!(m
+            .set_reals(&[vr("reference")], &[1.0])
+            .unwrap_err()
+            .contains("Integer"));
+        assert!(m
+            .set_reals(&[vr("x")], &[1.0])
+            .unwrap_err()
+            .contains("output"));
+        assert!(m.set_integers(&[vr("reference")], &[3]).is_err());
+        assert!(m.set_integers(&[vr("control_mode")], &[-1]).is_err());
+        assert_eq!(m, before);
+    }
+
+    #[test]
+    fn fixed_parameters_are_refused_after_initialization() {
+        let mut m = initialized(0);
+        assert!(m
+            .set_reals(&[vr("m_p")], &[0.2])
+            .unwrap_err()
+            .contains("fixed"));
+        assert!(m.set_integers(&[vr("reference")], &[1]).is_err());
+        m.set_reals(&[vr("psi_dot_ref")], &[3.0]).unwrap();
+        assert_eq!(real(&m, "psi_dot_ref"), 3.0);
+    }
+
+    #[test]
+    fn do_step_checks_time_and_step() {
+        let mut m = initialized(1);
+        assert!(m.do_step(0.0, 0.0).is_err());
+        assert!(m.do_step(0.0, -1e-3).is_err());
+        assert!(m.do_step(0.5, 1e-3).is_err());
+        m.do_step(0.0, 1e-3).unwrap();
+        assert_eq!(m.time(), 1e-3);
+        m.do_step(1e-3 + 1e-13, 1e-3).unwrap();
+    }
+
+    #[test]
+    fn vertical_jump_ends_at_the_landing() {
+        let mut m = initialized(1);
+        let h = 1e-2;
+        let mut t = 0.0;
+        let report = loop {
+            let r = m.do_step(t, h).unwrap();
+            if r.ended {
+                break r;
+            }
+            t = r.time;
+        };
+        assert_eq!(m.mode, Mode::StepFailed);
+        assert!(report.events.iter().any(|e| e.kind == EventKind::Landing));
+        let lift = real(&m, "liftoff_time");
+        let land = real(&m, "landing_time");
+        assert!(lift > 5.2 && land > lift, "{lift} {land}");
+        assert_eq!(land, m.time());
+        assert!(real(&m, "y").abs() < 1e-9);
+    }
+}

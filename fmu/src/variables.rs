@@ -1,0 +1,412 @@
+//! The one table of the FMU's variables. Value references, the getters and
+//! setters, modelDescription.xml and the HTML documentation are all derived
+//! from it, so they cannot drift apart.
+//!
+//! Names are a public interface (see shared/INTERFACE.md): add rows freely,
+//! rename none. Value references are written out rather than counted, so that
+//! a row added later leaves the others' references where they were; they are
+//! grouped by causality (parameters 0.., inputs 100.., outputs 200..).
+
+/// FMI 2.0 scalar variable types used by this FMU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VarType {
+    Real,
+    Integer,
+}
+
+impl VarType {
+    pub fn xml_name(self) -> &'static str {
+        match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    Input,
+    Output,
+}
+
+impl Causality {
+    pub fn xml_name(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Fixed,
+    Discrete,
+    Continuous,
+}
+
+impl Variability {
+    pub fn xml_name(self) -> &'static str {
+        match self {
+            Variability::Fixed => "fixed",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+/// Where a variable's value lives in the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    /// A field of `wheelbot::physics::Params`, by the variable's name.
+    Param,
+    Rtol,
+    Reference,
+    ControlMode,
+    PsiDotRef,
+    TauCmd,
+    /// A real output of `wheelbot::sim::Outputs`, by the variable's name.
+    Output,
+    LiftoffTime,
+    LandingTime,
+    Phase,
+    Jumps,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Variable {
+    pub name: &'static str,
+    pub vr: u32,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// Unit of a Real (a name from [`UNITS`]); Integers carry none in FMI 2.0.
+    pub unit: Option<&'static str>,
+    /// Inclusive range of an Integer parameter (declared and enforced).
+    pub range: Option<(i32, i32)>,
+    pub description: &'static str,
+    pub slot: Slot,
+}
+
+impl Variable {
+    /// FMI 2.0 `initial`: parameters are `exact` (they carry a start value),
+    /// outputs `calculated` (no start value); inputs have no `initial`.
+    pub fn initial(&self) -> Option<&'static str> {
+        match self.causality {
+            Causality::Parameter => Some("exact"),
+            Causality::Output => Some("calculated"),
+            Causality::Input => None,
+        }
+    }
+
+    /// Parameters and inputs carry a start value; outputs do not.
+    pub fn has_start(&self) -> bool {
+        self.causality != Causality::Output
+    }
+}
+
+// One argument per column of the table reads best here.
+#[allow(clippy::too_many_arguments)]
+const fn v(
+    name: &'static str,
+    vr: u32,
+    ty: VarType,
+    causality: Causality,
+    variability: Variability,
+    unit: Option<&'static str>,
+    description: &'static str,
+    slot: Slot,
+) -> Variable {
+    Variable {
+        name,
+        vr,
+        ty,
+        causality,
+        variability,
+        unit,
+        range: None,
+        description,
+        slot,
+    }
+}
+
+const fn param(
+    name: &'static str,
+    vr: u32,
+    unit: &'static str,
+    description: &'static str,
+) -> Variable {
+    v(
+        name,
+        vr,
+        VarType::Real,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(unit),
+        description,
+        Slot::Param,
+    )
+}
+
+const fn output(
+    name: &'static str,
+    vr: u32,
+    unit: &'static str,
+    description: &'static str,
+) -> Variable {
+    v(
+        name,
+        vr,
+        VarType::Real,
+        Causality::Output,
+        Variability::Continuous,
+        Some(unit),
+        description,
+        Slot::Output,
+    )
+}
+
+const fn int_param(
+    name: &'static str,
+    vr: u32,
+    range: (i32, i32),
+    description: &'static str,
+    slot: Slot,
+) -> Variable {
+    let mut x = v(
+        name,
+        vr,
+        VarType::Integer,
+        Causality::Parameter,
+        Variability::Fixed,
+        None,
+        description,
+        slot,
+    );
+    x.range = Some(range);
+    x
+}
+
+use Causality as C;
+use Slot as S;
+use VarType as T;
+use Variability as V;
+
+/// Every variable of the FMU, in modelDescription.xml order.
+pub const VARIABLES: &[Variable] = &[
+    // Physical parameters (wheelbot::physics::Params, defaults of MODEL.md).
+    param("m_o", 0, "kg", "Hoop mass"),
+    param("m_p", 1, "kg", "Pendulum point mass"),
+    param("R", 2, "m", "Hoop radius"),
+    param("l_p", 3, "m", "Pendulum arm length (shorter than R)"),
+    param("I_o", 4, "kg.m2", "Hoop moment of inertia about its centre"),
+    param("g", 5, "m/s2", "Gravitational acceleration"),
+    param("k_p", 6, "N.m.s/rad", "Proportional gain of the psi_dot controller"),
+    param("tau_max", 7, "N.m", "Motor torque limit (every control mode)"),
+    param("K_t", 8, "N.m/A", "Motor torque constant, I_q = tau / K_t"),
+    v(
+        "rtol",
+        9,
+        T::Real,
+        C::Parameter,
+        V::Fixed,
+        Some("1"),
+        "Relative tolerance of the integrator, within [1e-14, 1e-2]",
+        S::Rtol,
+    ),
+    int_param(
+        "reference",
+        10,
+        (0, 2),
+        "Source of psi_dot_ref: 0 the input psi_dot_ref, 1 the paper's vertical jump, 2 the paper's horizontal jump",
+        S::Reference,
+    ),
+    int_param(
+        "control_mode",
+        11,
+        (0, 1),
+        "0 torque from the input tau_cmd, 1 proportional on psi_dot (the paper's controller)",
+        S::ControlMode,
+    ),
+    // Inputs, held over each communication step.
+    v(
+        "psi_dot_ref",
+        100,
+        T::Real,
+        C::Input,
+        V::Continuous,
+        Some("rad/s"),
+        "Reference for psi_dot (used when reference = 0)",
+        S::PsiDotRef,
+    ),
+    v(
+        "tau_cmd",
+        101,
+        T::Real,
+        C::Input,
+        V::Continuous,
+        Some("N.m"),
+        "Torque set-point (used when control_mode = 0), clamped to tau_max",
+        S::TauCmd,
+    ),
+    // Outputs (wheelbot::sim::Outputs).
+    output("x", 200, "m", "Hoop centre, horizontal"),
+    output("y", 201, "m", "Hoop centre height above touching the ground"),
+    output("phi", 202, "rad", "Hoop angle"),
+    output("theta", 203, "rad", "Pendulum angle (0 hanging down)"),
+    output("psi", 204, "rad", "Relative pendulum angle theta - phi (motor encoder)"),
+    output("x_dot", 205, "m/s", "Hoop centre velocity, horizontal"),
+    output("y_dot", 206, "m/s", "Hoop centre velocity, vertical"),
+    output("phi_dot", 207, "rad/s", "Hoop angular velocity"),
+    output("theta_dot", 208, "rad/s", "Pendulum angular velocity"),
+    output("psi_dot", 209, "rad/s", "Relative pendulum angular velocity"),
+    output("x_com", 210, "m", "Centre of mass, horizontal"),
+    output("y_com", 211, "m", "Centre of mass, vertical"),
+    output("tau", 212, "N.m", "Motor torque on the pendulum"),
+    output("I_q", 213, "A", "Motor current tau / K_t"),
+    output("lambda_1", 214, "N", "Friction force at the contact (0 in flight)"),
+    output("lambda_2", 215, "N", "Normal force at the contact (0 in flight)"),
+    output("energy", 216, "J", "Kinetic plus potential energy"),
+    output("motor_work", 217, "J", "Work of the motor, integral of tau psi_dot"),
+    output("psi_dot_target", 218, "rad/s", "The psi_dot reference the controller tracks (0 in torque mode)"),
+    v(
+        "liftoff_time",
+        219,
+        T::Real,
+        C::Output,
+        V::Discrete,
+        Some("s"),
+        "Time of the first lift-off (exact, located as an event); -1 until then",
+        S::LiftoffTime,
+    ),
+    v(
+        "landing_time",
+        220,
+        T::Real,
+        C::Output,
+        V::Discrete,
+        Some("s"),
+        "Time of the first landing (the run ends there); -1 until then",
+        S::LandingTime,
+    ),
+    v(
+        "phase",
+        221,
+        T::Integer,
+        C::Output,
+        V::Discrete,
+        None,
+        "0 rolling, 1 slipping, 2 flight",
+        S::Phase,
+    ),
+    v(
+        "jumps",
+        222,
+        T::Integer,
+        C::Output,
+        V::Discrete,
+        None,
+        "Number of lift-offs so far",
+        S::Jumps,
+    ),
+];
+
+/// The variable with value reference `vr`, if any.
+pub fn by_vr(vr: u32) -> Option<&'static Variable> {
+    VARIABLES.iter().find(|v| v.vr == vr)
+}
+
+pub fn by_name(name: &str) -> Option<&'static Variable> {
+    VARIABLES.iter().find(|v| v.name == name)
+}
+
+/// A unit and its exponents of the SI base units (FMI 2.0 `BaseUnit`).
+#[derive(Debug, Clone, Copy)]
+pub struct UnitDef {
+    pub name: &'static str,
+    /// Exponents of kg, m, s, A, K, mol, cd, rad.
+    pub exponents: [i32; 8],
+}
+
+/// Attribute names of `BaseUnit`, in [`UnitDef::exponents`] order.
+pub const BASE_UNITS: [&str; 8] = ["kg", "m", "s", "A", "K", "mol", "cd", "rad"];
+
+const fn u(name: &'static str, kg: i32, m: i32, s: i32, a: i32, rad: i32) -> UnitDef {
+    UnitDef {
+        name,
+        exponents: [kg, m, s, a, 0, 0, 0, rad],
+    }
+}
+
+/// Every unit a variable uses.
+pub const UNITS: &[UnitDef] = &[
+    u("1", 0, 0, 0, 0, 0),
+    u("m", 0, 1, 0, 0, 0),
+    u("s", 0, 0, 1, 0, 0),
+    u("rad", 0, 0, 0, 0, 1),
+    u("m/s", 0, 1, -1, 0, 0),
+    u("rad/s", 0, 0, -1, 0, 1),
+    u("m/s2", 0, 1, -2, 0, 0),
+    u("kg", 1, 0, 0, 0, 0),
+    u("kg.m2", 1, 2, 0, 0, 0),
+    u("N", 1, 1, -2, 0, 0),
+    u("N.m", 1, 2, -2, 0, 0),
+    u("J", 1, 2, -2, 0, 0),
+    u("A", 0, 0, 0, 1, 0),
+    u("N.m.s/rad", 1, 2, -1, 0, -1),
+    u("N.m/A", 1, 2, -2, -1, 0),
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+    use wheelbot::physics::Params;
+    use wheelbot::sim::Outputs;
+
+    #[test]
+    fn names_and_value_references_are_unique() {
+        let names: HashSet<_> = VARIABLES.iter().map(|v| v.name).collect();
+        let vrs: HashSet<_> = VARIABLES.iter().map(|v| v.vr).collect();
+        assert_eq!(names.len(), VARIABLES.len());
+        assert_eq!(vrs.len(), VARIABLES.len());
+    }
+
+    #[test]
+    fn table_covers_the_core_interface() {
+        for n in Params::NAMES {
+            let v = by_name(n).unwrap_or_else(|| panic!("parameter {n} missing"));
+            assert_eq!(v.slot, Slot::Param);
+        }
+        for n in Outputs::REAL_NAMES {
+            let v = by_name(n).unwrap_or_else(|| panic!("output {n} missing"));
+            assert_eq!(v.slot, Slot::Output);
+        }
+        for v in VARIABLES {
+            match v.slot {
+                Slot::Param => assert!(Params::NAMES.contains(&v.name), "{}", v.name),
+                Slot::Output => assert!(Outputs::REAL_NAMES.contains(&v.name), "{}", v.name),
+                _ => {}
+            }
+        }
+    }
+
+    #[test]
+    fn every_real_has_a_declared_unit_and_integers_none() {
+        for v in VARIABLES {
+            match v.ty {
+                VarType::Real => {
+                    let u = v.unit.expect("Real without unit");
+                    assert!(
+                        UNITS.iter().any(|d| d.name == u),
+                        "{}: unit {u} undeclared",
+                        v.name
+                    );
+                }
+                VarType::Integer => assert!(v.unit.is_none()),
+            }
+        }
+    }
+}

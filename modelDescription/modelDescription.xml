@@ -1,0 +1,224 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{56a41b26-67b4-24ec-376f-2c5fc71799d5}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="1">
+      <BaseUnit/>
+    </Unit>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+    </Unit>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2"/>
+    </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1"/>
+    </Unit>
+    <Unit name="kg.m2">
+      <BaseUnit kg="1" m="2"/>
+    </Unit>
+    <Unit name="N">
+      <BaseUnit kg="1" m="1" s="-2"/>
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="J">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="A">
+      <BaseUnit A="1"/>
+    </Unit>
+    <Unit name="N.m.s/rad">
+      <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
+    </Unit>
+    <Unit name="N.m/A">
+      <BaseUnit kg="1" m="2" s="-2" A="-1"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Lift-off, apex and landing, with their time and position"/>
+    <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
+    <Category name="logStatusDiscard" description="Calls that return fmi2Discard (the run ends at the first landing)"/>
+    <Category name="logStatusError" description="Calls that return fmi2Error, and why"/>
+    <Category name="logAll" description="Every message"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stopTime="6.0" tolerance="1e-9" stepSize="0.001"/>
+  <ModelVariables>
+    <ScalarVariable name="m_o" valueReference="0" description="Hoop mass" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg" start="0.475"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_p" valueReference="1" description="Pendulum point mass" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg" start="0.125"/>
+    </ScalarVariable>
+    <ScalarVariable name="R" valueReference="2" description="Hoop radius" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" start="0.076"/>
+    </ScalarVariable>
+    <ScalarVariable name="l_p" valueReference="3" description="Pendulum arm length (shorter than R)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" start="0.051"/>
+    </ScalarVariable>
+    <ScalarVariable name="I_o" valueReference="4" description="Hoop moment of inertia about its centre" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" start="0.0027436"/>
+    </ScalarVariable>
+    <ScalarVariable name="g" valueReference="5" description="Gravitational acceleration" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s2" start="9.81"/>
+    </ScalarVariable>
+    <ScalarVariable name="k_p" valueReference="6" description="Proportional gain of the psi_dot controller" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" start="0.05"/>
+    </ScalarVariable>
+    <ScalarVariable name="tau_max" valueReference="7" description="Motor torque limit (every control mode)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m" start="0.376"/>
+    </ScalarVariable>
+    <ScalarVariable name="K_t" valueReference="8" description="Motor torque constant, I_q = tau / K_t" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m/A" start="0.025129727856615054"/>
+    </ScalarVariable>
+    <ScalarVariable name="rtol" valueReference="9" description="Relative tolerance of the integrator, within [1e-14, 1e-2]" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="1e-9"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference" valueReference="10" description="Source of psi_dot_ref: 0 the input psi_dot_ref, 1 the paper&apos;s vertical jump, 2 the paper&apos;s horizontal jump" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="2" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="control_mode" valueReference="11" description="0 torque from the input tau_cmd, 1 proportional on psi_dot (the paper&apos;s controller)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="1" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="psi_dot_ref" valueReference="100" description="Reference for psi_dot (used when reference = 0)" causality="input" variability="continuous">
+      <Real unit="rad/s" start="0.0"/>
+    </ScalarVariable>
+    <ScalarVariable name="tau_cmd" valueReference="101" description="Torque set-point (used when control_mode = 0), clamped to tau_max" causality="input" variability="continuous">
+      <Real unit="N.m" start="0.0"/>
+    </ScalarVariable>
+    <ScalarVariable name="x" valueReference="200" description="Hoop centre, horizontal" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="y" valueReference="201" description="Hoop centre height above touching the ground" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="phi" valueReference="202" description="Hoop angle" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <ScalarVariable name="theta" valueReference="203" description="Pendulum angle (0 hanging down)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <ScalarVariable name="psi" valueReference="204" description="Relative pendulum angle theta - phi (motor encoder)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <ScalarVariable name="x_dot" valueReference="205" description="Hoop centre velocity, horizontal" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="y_dot" valueReference="206" description="Hoop centre velocity, vertical" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="phi_dot" valueReference="207" description="Hoop angular velocity" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="theta_dot" valueReference="208" description="Pendulum angular velocity" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="psi_dot" valueReference="209" description="Relative pendulum angular velocity" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="x_com" valueReference="210" description="Centre of mass, horizontal" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="y_com" valueReference="211" description="Centre of mass, vertical" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="tau" valueReference="212" description="Motor torque on the pendulum" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="I_q" valueReference="213" description="Motor current tau / K_t" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="lambda_1" valueReference="214" description="Friction force at the contact (0 in flight)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="lambda_2" valueReference="215" description="Normal force at the contact (0 in flight)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="energy" valueReference="216" description="Kinetic plus potential energy" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <ScalarVariable name="motor_work" valueReference="217" description="Work of the motor, integral of tau psi_dot" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <ScalarVariable name="psi_dot_target" valueReference="218" description="The psi_dot reference the controller tracks (0 in torque mode)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="liftoff_time" valueReference="219" description="Time of the first lift-off (exact, located as an event); -1 until then" causality="output" variability="discrete" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <ScalarVariable name="landing_time" valueReference="220" description="Time of the first landing (the run ends there); -1 until then" causality="output" variability="discrete" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <ScalarVariable name="phase" valueReference="221" description="0 rolling, 1 slipping, 2 flight" causality="output" variability="discrete" initial="calculated">
+      <Integer/>
+    </ScalarVariable>
+    <ScalarVariable name="jumps" valueReference="222" description="Number of lift-offs so far" causality="output" variability="discrete" initial="calculated">
+      <Integer/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="36"/>
+      <Unknown index="37"/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="36"/>
+      <Unknown index="37"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
