@@ -16,7 +16,5 @@ cargo clippy --workspace --all-targets -- -D warnings
 # The FMU first: the importer's tests and the Python tests load it.
 cargo run --release -q -p fmu
 cargo test --release --workspace
-if ls tests/python/test_*.py >/dev/null 2>&1; then
-    .venv/bin/python -m pytest -q tests/python
-fi
+.venv/bin/python -m pytest -q tests/python
 echo "all tests passed"
