@@ -121,11 +121,26 @@ pub enum Error {
     #[error("string passed to {function} contains a NUL byte")]
     NulInString { function: &'static str },
 
-    #[error("{function} returned a string that is not valid UTF-8")]
-    InvalidUtf8 { function: &'static str },
-
     #[error("the FMU state belongs to a different instance")]
     ForeignState,
+
+    /// A value reference that the model description does not declare for
+    /// a variable of the type the call needs; refused before the FMU sees it.
+    #[error("{function}: value reference {vr} is not a {expected} variable of this FMU")]
+    UnknownValueReference {
+        function: &'static str,
+        vr: u32,
+        expected: ValueType,
+    },
+
+    /// A call the FMI 2.0 state machine does not allow in the instance's
+    /// current state (e.g. fmi2DoStep before initialisation, anything after
+    /// fmi2Fatal); refused before the FMU sees it.
+    #[error("{function} is not allowed {state}")]
+    IllegalCall {
+        function: &'static str,
+        state: &'static str,
+    },
 
     #[error("cannot query the Python interpreter {python}: {message}")]
     Python { python: PathBuf, message: String },
