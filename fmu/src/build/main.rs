@@ -43,6 +43,36 @@ fn pack(so: &Path, fmu: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// `cargo run` builds this program and the rlib it links, not the cdylib:
+/// build that now, with the profile this program was built with, so the
+/// FMU always carries a binary as fresh as the sources.
+fn build_shared_library(profile_dir: &Path) -> Result<(), String> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let profile = profile_dir
+        .file_name()
+        .and_then(|p| p.to_str())
+        .ok_or("no profile directory")?;
+    let target_dir = profile_dir.parent().ok_or("no target directory")?;
+    let mut cmd = std::process::Command::new(cargo);
+    cmd.args(["build", "-q", "-p", "fmu", "--lib", "--manifest-path"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml"))
+        .env("CARGO_TARGET_DIR", target_dir);
+    match profile {
+        "debug" => {}
+        "release" => {
+            cmd.arg("--release");
+        }
+        other => {
+            cmd.args(["--profile", other]);
+        }
+    }
+    let status = cmd.status().map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !status.success() {
+        return Err("building the FMU's shared library failed".into());
+    }
+    Ok(())
+}
+
 fn run() -> Result<(), String> {
     let arg = std::env::args().nth(1);
     match arg.as_deref() {
@@ -74,6 +104,7 @@ fn run() -> Result<(), String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let dir = exe.parent().ok_or("executable has no directory")?;
     let so = dir.join("libwheel_pendulum.so");
+    build_shared_library(dir)?;
     let target = dir.parent().ok_or("no target directory")?;
     let out_dir = target.join("fmu");
     fs::create_dir_all(&out_dir).map_err(|e| e.to_string())?;
