@@ -129,3 +129,28 @@ def test_example_draws_the_paper_figure(fmu_path, tmp_path):
     # The jump follows the reference's step to 200 rad/s at t = 5.2 s.
     lift = float(out.split("lift-off ")[1].split(" s")[0])
     assert 5.2 < lift < 5.4, out
+
+
+# The FMI 2.0 standard's function list for Co-Simulation FMUs (section 2.1
+# common functions, 4.2 co-simulation functions).
+FMI2_CS_FUNCTIONS = {
+    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2SetDebugLogging", "fmi2Instantiate", "fmi2FreeInstance",
+    "fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate",
+    "fmi2Reset", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString", "fmi2SetReal",
+    "fmi2SetInteger", "fmi2SetBoolean", "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate",
+    "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate",
+    "fmi2GetDirectionalDerivative",
+    "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives", "fmi2DoStep", "fmi2CancelStep",
+    "fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus",
+}
+
+
+def test_shared_library_exports_the_34_functions_only_and_links_no_zenoh(unpacked):
+    import subprocess
+
+    _, so = unpacked
+    nm = subprocess.run(["nm", "-D", "--defined-only", str(so)], check=True, capture_output=True, text=True).stdout
+    exported = {line.split()[-1] for line in nm.splitlines() if line.strip()}
+    assert len(FMI2_CS_FUNCTIONS) == 34
+    assert exported == FMI2_CS_FUNCTIONS
+    assert b"zenoh" not in so.read_bytes().lower()

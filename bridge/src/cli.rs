@@ -1,0 +1,98 @@
+//! `wheelbot bridge`: the command line of the bridge.
+
+use crate::server::{default_config, Bridge, Options};
+use clap::Args;
+use serde_json::{Map, Value};
+use std::path::PathBuf;
+
+#[derive(Debug, Args)]
+pub struct BridgeArgs {
+    /// The FMU to serve (default: the built target/fmu/WheelPendulum.fmu).
+    #[arg(long)]
+    pub fmu: Option<PathBuf>,
+    /// Name of the instance; the default prefix is `wheelbot/<name>`.
+    #[arg(long, default_value = "wheel")]
+    pub name: String,
+    /// Key prefix of the key space (default `wheelbot/<name>`).
+    #[arg(long = "key", value_name = "PREFIX")]
+    pub key: Option<String>,
+    /// A Zenoh JSON5 config (client mode behind routers, TLS, access
+    /// control...). Without it: peer mode on --listen, no scouting.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Endpoint of the embedded default config.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    pub listen: String,
+    /// Free-running: step at wall-clock pace and publish every step.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Communication step of the real-time mode (s).
+    #[arg(long, default_value_t = 1e-3)]
+    pub step: f64,
+    /// Set a parameter or input before the first step (value as JSON:
+    /// a number, true/false, or a string). Repeatable.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Preload the libpython of this interpreter (for pythonfmu FMUs).
+    #[arg(long, value_name = "PYTHON")]
+    pub python: Option<PathBuf>,
+}
+
+/// The FMU that `cargo run --release -p fmu` builds, next to this program
+/// (target/<profile>/../fmu) or in the source tree's target directory.
+pub fn default_fmu() -> PathBuf {
+    let near_exe = std::env::current_exe().ok().and_then(|e| {
+        e.parent()?
+            .parent()
+            .map(|t| t.join("fmu").join("WheelPendulum.fmu"))
+    });
+    match near_exe {
+        Some(p) if p.exists() => p,
+        _ => PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../target/fmu/WheelPendulum.fmu"
+        )),
+    }
+}
+
+fn parse_sets(sets: &[String]) -> Result<Map<String, Value>, String> {
+    let mut m = Map::new();
+    for s in sets {
+        let (k, v) = s
+            .split_once('=')
+            .ok_or_else(|| format!("--set `{s}`: expected NAME=VALUE"))?;
+        let value = serde_json::from_str(v.trim()).unwrap_or_else(|_| Value::String(v.to_string()));
+        m.insert(k.trim().to_string(), value);
+    }
+    Ok(m)
+}
+
+pub fn options(a: &BridgeArgs) -> Result<Options, String> {
+    if a.realtime && !(a.step.is_finite() && a.step > 0.0) {
+        return Err(format!("--step must be positive, got {}", a.step));
+    }
+    let config = match &a.config {
+        Some(f) => zenoh::Config::from_file(f).map_err(|e| format!("{}: {e}", f.display()))?,
+        None => default_config(&a.listen)?,
+    };
+    Ok(Options {
+        fmu: a.fmu.clone().unwrap_or_else(default_fmu),
+        prefix: a
+            .key
+            .clone()
+            .unwrap_or_else(|| format!("wheelbot/{}", a.name)),
+        instance: a.name.clone(),
+        config,
+        realtime: a.realtime.then_some(a.step),
+        start_values: parse_sets(&a.set)?,
+        python: a.python.clone(),
+    })
+}
+
+/// Serves until SIGINT or SIGTERM, then frees the instance and returns.
+pub fn run(a: &BridgeArgs) -> Result<(), String> {
+    let bridge = Bridge::start(options(a)?)?;
+    let stop = bridge.stopper();
+    ctrlc::set_handler(stop).map_err(|e| format!("cannot install the SIGINT handler: {e}"))?;
+    bridge.wait()
+}

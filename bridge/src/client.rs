@@ -1,0 +1,271 @@
+//! [`RemoteFmu`]: an FMU served by a bridge, with the calls of the local
+//! importer (`do_step`, `set_real_by_name`, `get_real_by_name`, state save
+//! and restore, `reset`), over Zenoh queries.
+
+use crate::keys::Keys;
+use crate::protocol::{
+    decode_bin, Description, ErrorReply, StateRef, StepReply, StepRequest, StepStatus,
+};
+use serde::de::DeserializeOwned;
+use serde_json::{Map, Value};
+use std::time::Duration;
+use zenoh::bytes::Encoding;
+use zenoh::query::ConsolidationMode;
+use zenoh::{Config, Session, Wait};
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Error {
+    /// The bridge answered with an error (an FMI error, a bad request).
+    Remote { error: String, log: Vec<String> },
+    /// No answer in time, or Zenoh failed.
+    Transport(String),
+    /// The answer did not parse.
+    Protocol(String),
+}
+
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Error::Remote { error, log } if log.is_empty() => write!(f, "bridge: {error}"),
+            Error::Remote { error, log } => {
+                write!(f, "bridge: {error} (FMU log: {})", log.join("; "))
+            }
+            Error::Transport(e) => write!(f, "zenoh: {e}"),
+            Error::Protocol(e) => write!(f, "protocol: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// A client config for one machine: peer mode, no scouting, connected to
+/// the bridge's endpoint (and listening on a free loopback port).
+pub fn client_config(connect: &str) -> std::result::Result<Config, String> {
+    let mut c = Config::default();
+    for (k, v) in [
+        ("mode", "\"peer\"".to_string()),
+        ("connect/endpoints", format!("[\"{connect}\"]")),
+        ("listen/endpoints", "[\"tcp/127.0.0.1:0\"]".to_string()),
+        ("scouting/multicast/enabled", "false".to_string()),
+    ] {
+        c.insert_json5(k, &v)
+            .map_err(|e| format!("zenoh config {k}: {e}"))?;
+    }
+    Ok(c)
+}
+
+pub struct RemoteFmu {
+    session: Session,
+    keys: Keys,
+    timeout: Duration,
+    description: Description,
+    /// The communication time as the bridge last reported it.
+    time: f64,
+}
+
+impl RemoteFmu {
+    /// Connects to the bridge under `prefix` on `session`: waits (up to
+    /// `timeout`) for its `describe` to answer.
+    pub fn connect(session: &Session, prefix: &str, timeout: Duration) -> Result<RemoteFmu> {
+        let keys = Keys::new(prefix);
+        let deadline = std::time::Instant::now() + timeout;
+        let description = loop {
+            match query::<Description>(session, &keys.describe(), None, Duration::from_millis(500))
+            {
+                Ok(d) => break d,
+                Err(e) if std::time::Instant::now() >= deadline => return Err(e),
+                Err(_) => std::thread::sleep(Duration::from_millis(50)),
+            }
+        };
+        Ok(RemoteFmu {
+            session: session.clone(),
+            keys,
+            timeout,
+            description,
+            time: 0.0,
+        })
+    }
+
+    pub fn description(&self) -> &Description {
+        &self.description
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn call<T: DeserializeOwned>(&self, key: &str, payload: Option<Vec<u8>>) -> Result<T> {
+        query(&self.session, key, payload, self.timeout)
+    }
+
+    /// Steps by `h` from the bridge's current time (`current_time` must be
+    /// it, as for a local `fmi2DoStep`); returns the reply with every output.
+    pub fn do_step(&mut self, current_time: f64, h: f64) -> Result<StepReply> {
+        if current_time != self.time {
+            return Err(Error::Protocol(format!(
+                "current_time {current_time} is not the bridge's time {}",
+                self.time
+            )));
+        }
+        self.step(StepRequest {
+            h: Some(h),
+            ..StepRequest::default()
+        })
+    }
+
+    /// Any step request (`h` or `until`, inputs applied with the step).
+    pub fn step(&mut self, req: StepRequest) -> Result<StepReply> {
+        let r: StepReply = self.call(
+            &self.keys.step(),
+            Some(serde_json::to_vec(&req).expect("json")),
+        )?;
+        self.time = r.time;
+        Ok(r)
+    }
+
+    /// The step in the compact binary form: (time, status, terminated,
+    /// outputs in `description().outputs` order).
+    pub fn do_step_bin(&mut self, h: f64) -> Result<(f64, StepStatus, bool, Vec<f64>)> {
+        let key = format!("{}?format=bin", self.keys.step());
+        let bytes = raw_query(
+            &self.session,
+            &key,
+            Some(h.to_le_bytes().to_vec()),
+            self.timeout,
+        )?;
+        let r = decode_bin(&bytes).map_err(Error::Protocol)?;
+        self.time = r.0;
+        Ok(r)
+    }
+
+    pub fn set(&self, values: Map<String, Value>) -> Result<()> {
+        let _: Value = self.call(
+            &self.keys.set(),
+            Some(serde_json::to_vec(&values).expect("json")),
+        )?;
+        Ok(())
+    }
+
+    pub fn set_real_by_name(&self, name: &str, value: f64) -> Result<()> {
+        self.set(Map::from_iter([(
+            name.to_string(),
+            serde_json::json!(value),
+        )]))
+    }
+
+    pub fn set_integer_by_name(&self, name: &str, value: i32) -> Result<()> {
+        self.set(Map::from_iter([(
+            name.to_string(),
+            serde_json::json!(value),
+        )]))
+    }
+
+    pub fn get(&self, names: &[&str]) -> Result<Map<String, Value>> {
+        self.call(
+            &self.keys.get(),
+            Some(serde_json::to_vec(names).expect("json")),
+        )
+    }
+
+    pub fn get_real_by_name(&self, name: &str) -> Result<f64> {
+        self.get(&[name])?
+            .get(name)
+            .and_then(Value::as_f64)
+            .ok_or_else(|| Error::Protocol(format!("`{name}` is not a Real")))
+    }
+
+    pub fn get_integer_by_name(&self, name: &str) -> Result<i32> {
+        self.get(&[name])?
+            .get(name)
+            .and_then(Value::as_i64)
+            .and_then(|i| i32::try_from(i).ok())
+            .ok_or_else(|| Error::Protocol(format!("`{name}` is not an Integer")))
+    }
+
+    /// Publishes an input (fire and forget, like a signal on a wire).
+    pub fn put_input(&self, name: &str, value: f64) -> Result<()> {
+        self.session
+            .put(
+                self.keys.input(name),
+                serde_json::to_vec(&value).expect("json"),
+            )
+            .encoding(Encoding::APPLICATION_JSON)
+            .wait()
+            .map_err(|e| Error::Transport(e.to_string()))
+    }
+
+    pub fn reset(&mut self) -> Result<()> {
+        let _: Value = self.call(&self.keys.reset(), None)?;
+        self.time = 0.0;
+        Ok(())
+    }
+
+    /// Saves the FMU state in the bridge; returns its id.
+    pub fn save_state(&self) -> Result<u64> {
+        let r: StateRef = self.call(&self.keys.state_save(), None)?;
+        Ok(r.id)
+    }
+
+    pub fn restore_state(&mut self, id: u64) -> Result<()> {
+        let req = StateRef { id, time: None };
+        let r: StateRef = self.call(
+            &self.keys.state_restore(),
+            Some(serde_json::to_vec(&req).expect("json")),
+        )?;
+        self.time = r.time.unwrap_or(self.time);
+        Ok(())
+    }
+
+    pub fn status(&self) -> Result<crate::protocol::Status> {
+        self.call(&self.keys.status(), None)
+    }
+}
+
+/// One query, one reply: its payload bytes, or the error reply.
+pub fn raw_query(
+    session: &Session,
+    key: &str,
+    payload: Option<Vec<u8>>,
+    timeout: Duration,
+) -> Result<Vec<u8>> {
+    // No consolidation: the reply is delivered as soon as it arrives.
+    let mut g = session
+        .get(key)
+        .timeout(timeout)
+        .consolidation(ConsolidationMode::None);
+    if let Some(p) = payload {
+        g = g.payload(p);
+    }
+    let replies = g.wait().map_err(|e| Error::Transport(e.to_string()))?;
+    let reply = replies
+        .recv()
+        .map_err(|_| Error::Transport(format!("no reply from {key} within {timeout:?}")))?;
+    match reply.result() {
+        Ok(s) => Ok(s.payload().to_bytes().into_owned()),
+        Err(e) => {
+            let bytes = e.payload().to_bytes();
+            Err(match serde_json::from_slice::<ErrorReply>(&bytes) {
+                Ok(r) => Error::Remote {
+                    error: r.error,
+                    log: r.log,
+                },
+                Err(_) => Error::Remote {
+                    error: String::from_utf8_lossy(&bytes).into_owned(),
+                    log: Vec::new(),
+                },
+            })
+        }
+    }
+}
+
+fn query<T: DeserializeOwned>(
+    session: &Session,
+    key: &str,
+    payload: Option<Vec<u8>>,
+    timeout: Duration,
+) -> Result<T> {
+    let bytes = raw_query(session, key, payload, timeout)?;
+    serde_json::from_slice(&bytes).map_err(|e| Error::Protocol(format!("{key}: {e}")))
+}

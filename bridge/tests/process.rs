@@ -1,0 +1,135 @@
+//! The bridge as a process: SIGINT frees the instance and exits cleanly;
+//! the free-running real-time mode keeps pace and publishes every step.
+
+mod support;
+
+use std::io::Read;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use support::*;
+use wheelbot_bridge::RemoteFmu;
+use zenoh::Wait;
+
+fn spawn(prefix: &str, port: u16, extra: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_wheelbot-bridge"))
+        .args([
+            "--fmu",
+            fmu_path().to_str().unwrap(),
+            "--key",
+            prefix,
+            "--listen",
+            &endpoint(port),
+        ])
+        .args(extra)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn wait_exit(child: &mut Child, within: Duration) -> std::process::ExitStatus {
+    let deadline = Instant::now() + within;
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            return st;
+        }
+        if Instant::now() > deadline {
+            child.kill().unwrap();
+            panic!("the bridge did not exit within {within:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn sigint(child: &Child) {
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+}
+
+#[test]
+fn sigint_terminates_and_frees_the_instance() {
+    let prefix = "wheelbot/test-sigint";
+    let port = free_port();
+    let mut child = spawn(prefix, port, &["--set", "reference=1"]);
+    let s = client_session(port);
+    let mut fmu = RemoteFmu::connect(&s, prefix, TIMEOUT).unwrap();
+    for _ in 0..10 {
+        fmu.do_step(fmu.time(), 1e-3).unwrap();
+    }
+    sigint(&child);
+    let st = wait_exit(&mut child, TIMEOUT);
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(st.success(), "exit {st:?}: {err}");
+    assert!(
+        err.contains("instance terminated and freed after 10 steps"),
+        "{err}"
+    );
+}
+
+#[test]
+fn realtime_mode_steps_at_wall_clock_pace_and_publishes_every_step() {
+    let prefix = "wheelbot/test-rt";
+    let port = free_port();
+    let h = 2e-3;
+    let mut child = spawn(
+        prefix,
+        port,
+        &["--set", "reference=1", "--realtime", "--step", "0.002"],
+    );
+    let s = client_session(port);
+    let fmu = RemoteFmu::connect(&s, prefix, TIMEOUT).unwrap();
+    assert!(fmu.description().realtime);
+    let out = s
+        .declare_subscriber(format!("{prefix}/out"))
+        .wait()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    let t0 = fmu.status().unwrap();
+    let wall = Instant::now();
+    let mut times = Vec::new();
+    while wall.elapsed() < Duration::from_millis(500) {
+        if let Ok(Some(sample)) = out.recv_timeout(Duration::from_millis(100)) {
+            let v: serde_json::Value =
+                serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
+            times.push(v["time"].as_f64().unwrap());
+        }
+    }
+    let t1 = fmu.status().unwrap();
+    let elapsed = wall.elapsed().as_secs_f64();
+    // Simulated time advanced like the wall clock (within 20 %), and every
+    // step was published: consecutive samples are one step apart.
+    let sim = t1.time - t0.time;
+    assert!(
+        (sim / elapsed - 1.0).abs() < 0.2,
+        "sim {sim} s in {elapsed} s of wall clock"
+    );
+    assert!(times.len() > 150, "{} samples", times.len());
+    for w in times.windows(2) {
+        assert!(
+            (w[1] - w[0] - h).abs() < 1e-9,
+            "gap {} between samples",
+            w[1] - w[0]
+        );
+    }
+    // Requests to step are refused while free-running.
+    let mut f2 = RemoteFmu::connect(&s, prefix, TIMEOUT).unwrap();
+    assert!(f2
+        .do_step(0.0, h)
+        .unwrap_err()
+        .to_string()
+        .contains("real time"));
+    eprintln!(
+        "real time: {} steps, {} overruns, longest step {:.1} us",
+        t1.steps, t1.overruns, t1.max_step_us
+    );
+    sigint(&child);
+    assert!(wait_exit(&mut child, TIMEOUT).success());
+}
