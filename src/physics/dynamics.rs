@@ -251,3 +251,38 @@ mod tests {
         assert!((m * xc_dd + a.lambda_1).abs() < 1e-12);
     }
 }
+
+/// Accelerations when the relative pendulum motion is prescribed (the
+/// motor's measured motion drives the bodies, as in hardware in the loop):
+/// the torque that gives `psi'' = psi_dd`, and the accelerations it causes.
+/// Both phases are affine in the torque, so two evaluations determine it.
+pub fn accel_for_relative(p: &Params, contact: Contact, s: &State, psi_dd: f64) -> (Accel, f64) {
+    let rel = |a: &Accel| a.theta_dd - a.phi_dd;
+    let a0 = accel(p, contact, s, 0.0);
+    let a1 = accel(p, contact, s, 1.0);
+    // d(psi'')/d(tau) > 0: torque on the pendulum speeds it up relative to
+    // the hoop, whatever the configuration (the mass matrix is positive).
+    let tau = (psi_dd - rel(&a0)) / (rel(&a1) - rel(&a0));
+    (accel(p, contact, s, tau), tau)
+}
+
+#[cfg(test)]
+mod relative_tests {
+    use super::*;
+
+    #[test]
+    fn prescribed_relative_motion_inverts_the_torque() {
+        let p = Params::default();
+        let s = State::from([0.3, 1.1, 0.3 * p.r, 0.0, 2.0, -5.0, 2.0 * p.r, 0.0, 0.0]);
+        for contact in [Contact::Rolling, Contact::Flight] {
+            for tau in [-0.3, 0.0, 0.2] {
+                let a = accel(&p, contact, &s, tau);
+                let (b, t) = accel_for_relative(&p, contact, &s, a.theta_dd - a.phi_dd);
+                assert!((t - tau).abs() < 1e-12, "{contact:?}: {t} vs {tau}");
+                assert!(
+                    (b.phi_dd - a.phi_dd).abs() < 1e-9 && (b.lambda_2 - a.lambda_2).abs() < 1e-9
+                );
+            }
+        }
+    }
+}

@@ -50,7 +50,7 @@ pub struct Outputs {
 }
 
 impl Outputs {
-    pub(crate) fn compute(
+    pub fn compute(
         p: &Params,
         time: f64,
         s: &State,

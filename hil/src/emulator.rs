@@ -1,0 +1,438 @@
+//! A Tinymovr R5.1 in software: the driver's protocol, state machine,
+//! errors, limits and watchdog, with its velocity loop (PI to an Iq
+//! set-point, an ideal current loop) turning the wheel–pendulum model.
+//!
+//! What the firmware does and this copies (firmware 2.4–3.1 sources):
+//! - frames to another node are ignored; to ours, with a hash field that is
+//!   neither ours nor 0 or an endpoint beyond the spec, ignored too, but
+//!   every frame to our node kicks the watchdog;
+//! - reads are answered with the same id; writes and void calls are not;
+//!   writes outside a setter's range are silently ignored;
+//! - closed loop is entered only from IDLE, without errors, calibrated;
+//!   any other state request means IDLE; errors are latched until reset
+//!   and force IDLE;
+//! - the watchdog (off at power-up) drops closed loop to IDLE when no frame
+//!   came within its timeout, with no error bit;
+//! - `|Iq|` beyond `max(1.5 Iq_limit, 5 A)` sets CURRENT_LIMIT_EXCEEDED;
+//! - a heartbeat (`0x700 | node`) after a second without replies.
+
+use crate::frame::Frame;
+use crate::tinymovr::spec::*;
+use crate::tinymovr::{frame_id, heartbeat, split_id, Value};
+use std::f64::consts::TAU;
+use wheelbot::control::{ControlMode, Reference};
+use wheelbot::physics::Params;
+use wheelbot::sim::{Config, Inputs, Stepper};
+
+/// Faults a test can inject.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Faults {
+    /// Stop answering (and stop kicking the watchdog) from this time on.
+    pub silent_after: Option<f64>,
+    /// Latch this system error bit at this time.
+    pub error_at: Option<(f64, u8)>,
+    /// Report this protocol hash instead of the firmware's.
+    pub hash: Option<u32>,
+}
+
+pub struct Emulator {
+    pub fw: &'static Firmware,
+    pub node: u8,
+    pub faults: Faults,
+    pub state: u8,
+    pub mode: u8,
+    pub errors: u8,
+    pub controller_errors: u8,
+    pub motor_errors: u8,
+    pub calibrated: bool,
+    pub vel_setpoint: f32,
+    pub vel_limit: f32,
+    pub p_gain: f32,
+    pub i_gain: f32,
+    pub iq_setpoint: f32,
+    pub iq_limit: f32,
+    pub watchdog_enabled: bool,
+    pub watchdog_timeout: f32,
+    pub watchdog_triggered: bool,
+    /// Times the watchdog dropped closed loop.
+    pub watchdog_trips: u32,
+    last_frame: f64,
+    last_reply: f64,
+    integrator: f64,
+    iq: f64,
+    k_t: f64,
+    plant: Stepper,
+    /// The emulator's clock (s).
+    pub time: f64,
+}
+
+fn ticks(rad: f64) -> f64 {
+    rad * TICKS_PER_TURN / TAU
+}
+
+impl Emulator {
+    /// A driver at power-up (IDLE, calibrated, watchdog off) on `node`,
+    /// turning the wheel–pendulum with parameters `p`.
+    pub fn new(fw: &'static Firmware, node: u8, p: Params, faults: Faults) -> Emulator {
+        let cfg = Config {
+            params: p,
+            reference: Reference::Input,
+            control: ControlMode::Torque,
+            ..Config::default()
+        };
+        // The paper's proportional gain k_p (N m s/rad) in the driver's
+        // units: Iq per tick/s.
+        let p_gain = (p.k_p / p.k_t / ticks(1.0)) as f32;
+        Emulator {
+            fw,
+            node,
+            faults,
+            state: STATE_IDLE,
+            mode: MODE_CURRENT,
+            errors: 0,
+            controller_errors: 0,
+            motor_errors: 0,
+            calibrated: true,
+            vel_setpoint: 0.0,
+            vel_limit: 300_000.0,
+            p_gain,
+            i_gain: 0.0,
+            iq_setpoint: 0.0,
+            iq_limit: 10.0,
+            watchdog_enabled: false,
+            watchdog_timeout: 1.0,
+            watchdog_triggered: false,
+            watchdog_trips: 0,
+            last_frame: 0.0,
+            last_reply: 0.0,
+            integrator: 0.0,
+            iq: 0.0,
+            k_t: p.k_t,
+            plant: Stepper::new(cfg).expect("valid parameters"),
+            time: 0.0,
+        }
+    }
+
+    fn hash(&self) -> u32 {
+        self.faults.hash.unwrap_or(self.fw.hash)
+    }
+
+    fn silent(&self) -> bool {
+        self.faults.silent_after.is_some_and(|t| self.time >= t)
+    }
+
+    pub fn plant(&self) -> &Stepper {
+        &self.plant
+    }
+
+    pub fn iq_estimate(&self) -> f64 {
+        self.iq
+    }
+
+    fn any_error(&self) -> bool {
+        self.errors | self.controller_errors | self.motor_errors != 0
+    }
+
+    fn request_state(&mut self, s: u8) {
+        self.state = match s {
+            STATE_CL_CONTROL if !self.any_error() && self.calibrated => {
+                self.integrator = 0.0;
+                STATE_CL_CONTROL
+            }
+            // Calibration of a motor already calibrated: done at once.
+            STATE_CALIBRATE if !self.any_error() => STATE_IDLE,
+            _ => STATE_IDLE,
+        };
+    }
+
+    fn read(&self, ep: Ep) -> Option<Value> {
+        let (psi, psi_dot) = {
+            let o = self.plant.outputs();
+            (o.psi, o.psi_dot)
+        };
+        Some(match ep {
+            Ep::ProtocolHash => Value::U32(self.hash()),
+            Ep::Uid => Value::U32(0x5EED_0000 | u32::from(self.node)),
+            Ep::Vbus => Value::F32(if self.errors & SYSTEM_ERROR_UNDERVOLTAGE != 0 {
+                9.0
+            } else {
+                12.0
+            }),
+            Ep::Calibrated | Ep::MotorCalibrated => Value::Bool(self.calibrated),
+            Ep::Errors => Value::U8(self.errors),
+            Ep::State => Value::U8(self.state),
+            Ep::Mode => Value::U8(self.mode),
+            Ep::ControllerErrors => Value::U8(self.controller_errors),
+            Ep::VelSetpoint => Value::F32(self.vel_setpoint),
+            Ep::VelLimit => Value::F32(self.vel_limit),
+            Ep::VelPGain => Value::F32(self.p_gain),
+            Ep::VelIGain => Value::F32(self.i_gain),
+            Ep::IqSetpoint => Value::F32(self.iq_setpoint),
+            Ep::IqLimit => Value::F32(self.iq_limit),
+            Ep::IqEstimate => Value::F32(self.iq as f32),
+            Ep::MotorErrors => Value::U8(self.motor_errors),
+            Ep::PosEstimate => Value::F32(ticks(psi) as f32),
+            Ep::VelEstimate => Value::F32(ticks(psi_dot) as f32),
+            Ep::WatchdogEnabled => Value::Bool(self.watchdog_enabled),
+            Ep::WatchdogTriggered => Value::Bool(self.watchdog_triggered),
+            Ep::WatchdogTimeout => Value::F32(self.watchdog_timeout),
+            Ep::Reset | Ep::Idle | Ep::VelocityMode | Ep::CurrentMode => return None,
+        })
+    }
+
+    fn write(&mut self, ep: Ep, v: Value) {
+        let f = v.as_f64() as f32;
+        match ep {
+            Ep::State => self.request_state(f as u8),
+            Ep::Mode if f <= 4.0 => self.mode = f as u8,
+            Ep::VelSetpoint => self.vel_setpoint = f,
+            Ep::VelLimit if f > 0.0 => self.vel_limit = f,
+            Ep::VelPGain if f >= 0.0 => self.p_gain = f,
+            Ep::VelIGain if f >= 0.0 => self.i_gain = f,
+            Ep::IqSetpoint => self.iq_setpoint = f,
+            Ep::IqLimit if f > 0.0 && f < 60.0 => self.iq_limit = f,
+            Ep::WatchdogEnabled => {
+                self.watchdog_enabled = f != 0.0;
+                self.watchdog_triggered = false;
+            }
+            // The firmware's timer resolution: 4 MHz / 32768.
+            Ep::WatchdogTimeout if f > 0.0 => {
+                let hz = 4e6 / 32768.0;
+                self.watchdog_timeout = ((f64::from(f) * hz).floor().min(65535.0) / hz) as f32;
+            }
+            _ => {}
+        }
+    }
+
+    fn call(&mut self, ep: Ep) {
+        match ep {
+            Ep::Idle => self.state = STATE_IDLE,
+            Ep::VelocityMode => {
+                self.mode = MODE_VELOCITY;
+                self.request_state(STATE_CL_CONTROL);
+            }
+            Ep::CurrentMode => {
+                self.mode = MODE_CURRENT;
+                self.request_state(STATE_CL_CONTROL);
+            }
+            Ep::Reset => {
+                let p = *self.plant.params();
+                let (fw, node, faults) = (self.fw, self.node, self.faults.clone());
+                let t = self.time;
+                *self = Emulator::new(fw, node, p, faults);
+                self.time = t;
+                self.last_frame = t;
+            }
+            _ => {}
+        }
+    }
+
+    /// One received frame; the reply to send, if any.
+    pub fn handle(&mut self, f: &Frame) -> Option<Frame> {
+        let (node, hash8, id) = split_id(f.id);
+        if node != self.node || self.silent() {
+            return None;
+        }
+        self.last_frame = self.time;
+        if !self.watchdog_enabled || self.state != STATE_CL_CONTROL {
+            self.watchdog_triggered = false;
+        }
+        let ours = (self.hash() & 0xFF) as u8;
+        if (hash8 != 0 && hash8 != ours) || id >= self.fw.endpoint_count {
+            return None;
+        }
+        let ep = self.fw.ep_of(id)?;
+        let d = def(ep);
+        match d.ty {
+            Ty::Call => {
+                self.call(ep);
+                None
+            }
+            _ if f.rtr => {
+                let v = self.read(ep)?;
+                self.last_reply = self.time;
+                Some(Frame::data(f.id, &v.encode()))
+            }
+            ty if d.writable => {
+                if let Ok(v) = Value::decode(ty, f.payload()) {
+                    self.write(ep, v);
+                }
+                None
+            }
+            _ => None,
+        }
+    }
+
+    /// Advances the driver and the wheel by `dt`; returns a heartbeat when
+    /// one is due.
+    pub fn tick(&mut self, dt: f64) -> Option<Frame> {
+        self.time += dt;
+        if let Some((t, bit)) = self.faults.error_at {
+            if self.time >= t {
+                self.errors |= bit;
+            }
+        }
+        // Watchdog: closed loop ends without a frame within the timeout.
+        if self.watchdog_enabled && self.time - self.last_frame > f64::from(self.watchdog_timeout) {
+            if self.state == STATE_CL_CONTROL {
+                self.state = STATE_IDLE;
+                self.watchdog_trips += 1;
+                self.last_frame = self.time;
+            } else {
+                self.watchdog_triggered = true;
+            }
+        }
+        if self.any_error() {
+            self.state = STATE_IDLE;
+        }
+        let o = self.plant.outputs();
+        let vel = ticks(o.psi_dot);
+        let limit = f64::from(self.iq_limit);
+        let iq_cmd = match (self.state, self.mode) {
+            (STATE_CL_CONTROL, MODE_VELOCITY) => {
+                let e = f64::from(self.vel_setpoint) - vel;
+                self.integrator += f64::from(self.i_gain) * e * dt;
+                let gain = f64::from(self.p_gain);
+                // The velocity limit as the firmware applies it: a clamp on
+                // the current towards the limit.
+                let (lo, hi) = (
+                    (-f64::from(self.vel_limit) - vel) * gain,
+                    (f64::from(self.vel_limit) - vel) * gain,
+                );
+                (gain * e + self.integrator).clamp(lo.min(hi), hi.max(lo))
+            }
+            (STATE_CL_CONTROL, _) => f64::from(self.iq_setpoint),
+            _ => 0.0,
+        };
+        // An ideal current loop (20 kHz on the driver, far faster than
+        // anything here) delivers the clamped set-point.
+        self.iq = iq_cmd.clamp(-limit, limit);
+        if self.iq.abs() > (1.5 * limit).max(5.0) {
+            self.controller_errors |= CONTROLLER_ERROR_CURRENT_LIMIT_EXCEEDED;
+        }
+        if !self.plant.terminated() {
+            let tau = self.k_t * self.iq;
+            let _ = self.plant.set_inputs(Inputs {
+                tau_cmd: tau,
+                ..Inputs::default()
+            });
+            let _ = self.plant.advance(dt);
+        }
+        if !self.silent() && self.time - self.last_reply >= 1.0 {
+            self.last_reply = self.time;
+            let v = *b"emu0";
+            return Some(heartbeat(self.node, self.hash(), &v));
+        }
+        None
+    }
+
+    pub fn id(&self, ep: Ep) -> u32 {
+        frame_id(self.node, self.fw.hash8(), self.fw.id(ep))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn emu() -> Emulator {
+        Emulator::new(&FIRMWARES[0], 1, Params::default(), Faults::default())
+    }
+
+    fn read(e: &mut Emulator, ep: Ep) -> Value {
+        let r = e.handle(&Frame::remote(e.id(ep), 0)).expect("a reply");
+        assert_eq!(r.id, e.id(ep));
+        Value::decode(def(ep).ty, r.payload()).unwrap()
+    }
+
+    fn write(e: &mut Emulator, ep: Ep, v: Value) {
+        assert!(e.handle(&Frame::data(e.id(ep), &v.encode())).is_none());
+    }
+
+    #[test]
+    fn hash_is_read_with_the_wildcard_and_other_nodes_are_ignored() {
+        let mut e = emu();
+        let r = e.handle(&Frame::remote(frame_id(1, 0, 0), 0)).unwrap();
+        assert_eq!(
+            Value::decode(Ty::U32, r.payload()).unwrap(),
+            Value::U32(FIRMWARES[0].hash)
+        );
+        assert!(e.handle(&Frame::remote(frame_id(2, 0, 0), 0)).is_none());
+        assert!(e.handle(&Frame::remote(frame_id(1, 0x55, 0), 0)).is_none());
+    }
+
+    #[test]
+    fn velocity_mode_tracks_the_set_point_within_the_current_limit() {
+        let mut e = emu();
+        assert!(e
+            .handle(&Frame::remote(e.id(Ep::VelocityMode), 0))
+            .is_none());
+        assert_eq!(read(&mut e, Ep::State), Value::U8(STATE_CL_CONTROL));
+        let target = ticks(-20.0) as f32;
+        write(&mut e, Ep::VelSetpoint, Value::F32(target));
+        for _ in 0..400 {
+            e.handle(&Frame::remote(e.id(Ep::State), 0)); // keep the host "alive"
+            e.tick(5e-4);
+        }
+        let v = read(&mut e, Ep::VelEstimate).as_f64();
+        // A P loop leaves a steady error against gravity and the hoop's
+        // reaction, small next to the set-point.
+        assert!(
+            (v - f64::from(target)).abs() < 0.05 * f64::from(target).abs(),
+            "{v} vs {target}"
+        );
+        assert!(e.iq_estimate().abs() <= 10.0);
+    }
+
+    #[test]
+    fn watchdog_drops_closed_loop_without_an_error() {
+        let mut e = emu();
+        write(&mut e, Ep::WatchdogTimeout, Value::F32(0.1));
+        write(&mut e, Ep::WatchdogEnabled, Value::Bool(true));
+        e.handle(&Frame::remote(e.id(Ep::VelocityMode), 0));
+        for _ in 0..100 {
+            e.tick(5e-4);
+        }
+        assert_eq!(e.state, STATE_CL_CONTROL);
+        for _ in 0..200 {
+            e.tick(5e-4);
+        }
+        assert_eq!(e.state, STATE_IDLE);
+        assert_eq!((e.errors, e.controller_errors, e.watchdog_trips), (0, 0, 1));
+    }
+
+    #[test]
+    fn errors_latch_and_refuse_closed_loop() {
+        let mut e = Emulator::new(
+            &FIRMWARES[0],
+            1,
+            Params::default(),
+            Faults {
+                error_at: Some((0.01, SYSTEM_ERROR_UNDERVOLTAGE)),
+                ..Faults::default()
+            },
+        );
+        e.handle(&Frame::remote(e.id(Ep::VelocityMode), 0));
+        for _ in 0..40 {
+            e.tick(5e-4);
+        }
+        assert_eq!(e.state, STATE_IDLE);
+        e.handle(&Frame::remote(e.id(Ep::VelocityMode), 0));
+        assert_eq!(read(&mut e, Ep::State), Value::U8(STATE_IDLE));
+        assert_eq!(
+            read(&mut e, Ep::Errors),
+            Value::U8(SYSTEM_ERROR_UNDERVOLTAGE)
+        );
+    }
+
+    #[test]
+    fn out_of_range_limits_are_ignored() {
+        let mut e = emu();
+        write(&mut e, Ep::IqLimit, Value::F32(75.0));
+        assert_eq!(read(&mut e, Ep::IqLimit), Value::F32(10.0));
+        write(&mut e, Ep::IqLimit, Value::F32(12.5));
+        assert_eq!(read(&mut e, Ep::IqLimit), Value::F32(12.5));
+        write(&mut e, Ep::VelLimit, Value::F32(-1.0));
+        assert_eq!(read(&mut e, Ep::VelLimit), Value::F32(300_000.0));
+    }
+}

@@ -1,0 +1,51 @@
+//! Runs an [`Emulator`] on a bus in real time: frames are answered as they
+//! come, the driver and the wheel advance every `tick` of the wall clock.
+
+use crate::candump::CanLog;
+use crate::emulator::Emulator;
+use crate::transport::{Bus, BusEvent};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+pub fn run(
+    emu: &mut Emulator,
+    bus: &mut dyn Bus,
+    tick: Duration,
+    stop: &Arc<AtomicBool>,
+    mut log: Option<CanLog>,
+) -> std::io::Result<()> {
+    let mut next = Instant::now() + tick;
+    while !stop.load(Ordering::Relaxed) {
+        let left = next.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            next += tick;
+            if let Some(hb) = emu.tick(tick.as_secs_f64()) {
+                bus.send(&hb)?;
+            }
+            continue;
+        }
+        match bus.recv(left)? {
+            Some(BusEvent::Frame(f)) => {
+                if let Some(l) = &mut log {
+                    l.log(&f)?;
+                }
+                if let Some(reply) = emu.handle(&f) {
+                    if let Some(l) = &mut log {
+                        l.log(&reply)?;
+                    }
+                    bus.send(&reply)?;
+                }
+            }
+            Some(BusEvent::Error { description, .. }) => eprintln!("tinymovr-emu: {description}"),
+            None => {}
+        }
+    }
+    // Frames that arrived before the stop (an IDLE command, typically).
+    while let Some(BusEvent::Frame(f)) = bus.recv(Duration::from_millis(2))? {
+        if let Some(reply) = emu.handle(&f) {
+            bus.send(&reply)?;
+        }
+    }
+    Ok(())
+}
