@@ -161,7 +161,14 @@ impl Tinymovr {
             Value::U32(h) => h,
             _ => unreachable!("decoded as U32"),
         };
-        t.fw = firmware(hash).ok_or(HilError::UnknownFirmware(hash))?;
+        match firmware(hash) {
+            Some(fw) => t.fw = fw,
+            None => {
+                // Not even IDLE: we do not know what its ids mean.
+                t.closed = true;
+                return Err(HilError::UnknownFirmware(hash));
+            }
+        }
         let r = t.bring_up();
         if r.is_err() {
             t.idle();
@@ -389,14 +396,81 @@ impl Tinymovr {
         self.guard(r)
     }
 
+    /// Reads several endpoints in one round trip: all requests go out back
+    /// to back, the replies (each on its request's id) are collected in any
+    /// order. A reply still missing after the timeout is asked again, up to
+    /// `max_missed` times.
+    fn read_many<const N: usize>(&mut self, eps: [Ep; N]) -> Result<[Value; N], HilError> {
+        if self.closed {
+            return Err(HilError::Closed);
+        }
+        let ids = eps.map(|e| self.id(e));
+        let mut got: [Option<Value>; N] = [None; N];
+        loop {
+            for k in 0..N {
+                if got[k].is_none() {
+                    self.send(&Frame::remote(ids[k], 0))?;
+                }
+            }
+            let deadline = Instant::now() + self.opts.reply_timeout;
+            while got.iter().any(Option::is_none) {
+                let left = deadline.saturating_duration_since(Instant::now());
+                if left.is_zero() {
+                    break;
+                }
+                match self
+                    .bus
+                    .recv(left)
+                    .map_err(|e| HilError::Bus(format!("read failed: {e}")))?
+                {
+                    Some(BusEvent::Frame(f)) => {
+                        if let Some(k) =
+                            (0..N).find(|&k| got[k].is_none() && !f.rtr && f.id == ids[k])
+                        {
+                            if let Some(v) = self.accept(&f, ids[k], def(eps[k]).ty) {
+                                got[k] = Some(v?);
+                            }
+                        }
+                    }
+                    Some(BusEvent::Error {
+                        bus_off,
+                        description,
+                    }) => {
+                        return Err(HilError::Bus(if bus_off {
+                            format!("bus-off ({description})")
+                        } else {
+                            description
+                        }))
+                    }
+                    None => {}
+                }
+            }
+            if let Some(k) = (0..N).find(|&k| got[k].is_none()) {
+                self.missed += 1;
+                if self.missed >= self.opts.max_missed {
+                    return Err(HilError::NoReply {
+                        endpoint: def(eps[k]).name,
+                        missed: self.missed,
+                    });
+                }
+                continue;
+            }
+            return Ok(got.map(|v| v.expect("all replies are in")));
+        }
+    }
+
     /// Reads the estimates, and that the driver is still in closed loop
-    /// without errors.
+    /// without errors (one round trip).
     pub fn measure(&mut self) -> Result<Estimates, HilError> {
         let r = (|| {
-            let pos = self.read(Ep::PosEstimate)?.as_f64();
-            let vel = self.read(Ep::VelEstimate)?.as_f64();
-            let iq = self.read(Ep::IqEstimate)?.as_f64();
-            let state = self.read_u8(Ep::State)?;
+            let [pos, vel, iq, state] =
+                self.read_many([Ep::PosEstimate, Ep::VelEstimate, Ep::IqEstimate, Ep::State])?;
+            let (pos, vel, iq, state) = (
+                pos.as_f64(),
+                vel.as_f64(),
+                iq.as_f64(),
+                state.as_f64() as u8,
+            );
             if state != STATE_CL_CONTROL {
                 self.check_errors()?;
                 return Err(HilError::LeftClosedLoop { state });

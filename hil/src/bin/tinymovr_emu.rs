@@ -30,7 +30,7 @@ struct Args {
     #[arg(long, default_value = "3.1.x")]
     firmware: String,
     /// Driver and model time step (s).
-    #[arg(long, default_value_t = 2.5e-4)]
+    #[arg(long, default_value_t = 5e-4)]
     tick: f64,
     /// Fault: stop answering after this many seconds.
     #[arg(long)]

@@ -1,0 +1,142 @@
+"""Real SocketCAN (vcan0 in User-Mode Linux): the Tinymovr Python package
+against our emulator, our HIL plant against the emulator at 1 kHz, and the
+fault paths."""
+
+import json
+import subprocess
+
+import can
+import pytest
+from conftest import ROOT, hil_run
+
+HASH_3_1 = 0x3918582E
+
+
+def test_tinymovr_studio_speaks_to_the_emulator(emulator):
+    from tinymovr import destroy_router, init_router
+    from tinymovr.config import create_device
+
+    emulator()
+    init_router(can.Bus, {"interface": "socketcan", "channel": "vcan0"})
+    try:
+        tm = create_device(node_id=1)
+        assert tm.protocol_hash == HASH_3_1
+        assert int(tm.controller.state) == 0  # IDLE at power-up
+        assert int(tm.errors) == 0 and int(tm.controller.errors) == 0 and int(tm.motor.errors) == 0
+        assert tm.calibrated
+        tm.watchdog.timeout = 0.5
+        tm.watchdog.enabled = True
+        assert tm.watchdog.enabled
+        tm.controller.velocity_mode()
+        assert int(tm.controller.state) == 2 and int(tm.controller.mode) == 1  # CL_CONTROL, VELOCITY
+        tm.controller.velocity.setpoint = 3000.0
+        assert tm.controller.velocity.setpoint.magnitude == pytest.approx(3000.0)
+        import time
+
+        deadline = time.monotonic() + 3.0
+        vel = 0.0
+        while time.monotonic() < deadline:
+            vel = tm.sensors.user_frame.velocity_estimate.magnitude
+            if abs(vel - 3000.0) < 300.0:
+                break
+            time.sleep(0.05)
+        # The velocity loop brings the pendulum to the set-point (a P loop
+        # leaves a small error against gravity).
+        assert abs(vel - 3000.0) < 300.0, vel
+        assert abs(tm.controller.current.Iq_estimate.magnitude) < 10.0
+        pos = tm.sensors.user_frame.position_estimate.magnitude
+        assert pos > 0  # it turned the way the set-point says
+        tm.controller.idle()
+        assert int(tm.controller.state) == 0
+    finally:
+        destroy_router()
+
+
+def simulated_liftoff(tmp_path):
+    out = subprocess.run(
+        [str(ROOT / "target" / "release" / "wheelbot"), "simulate", "--reference", "vertical-jump",
+         "--out", str(tmp_path / "sim.csv"), "--summary-json", "-"],
+        check=True, capture_output=True, text=True,
+    ).stdout
+    return json.loads(out)["liftoff_time"]
+
+
+def test_hil_vertical_jump_at_1_khz(emulator, tmp_path):
+    # Inside UML one virtual CPU carries the emulator and the host, and
+    # every system call goes through ptrace: a 1 kHz step takes longer than
+    # 1 ms here (the figures are printed), so the watchdog gets room and
+    # the emulator a 1 ms tick. The in-memory test (hil/tests/memory_bus.rs)
+    # holds the timing; this one the protocol on a real socket.
+    emu = emulator("--tick", "0.001")
+    r, log, csv, wall = hil_run(tmp_path, "--watchdog", "0.5", "--step", "0.001")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    print("HIL on vcan0 in UML:", json.dumps(s), f"wall {wall:.2f} s")
+    assert s["terminated"] and s["firmware"] == "3.1.x"
+    assert s["steps"] == round(s["end_time"] / 1e-3)
+    # The jump follows the reference's step to 200 rad/s at 5.2 s, as in
+    # the simulation (which lifts off at the time printed); the slow loop
+    # here shifts it by some steps.
+    sim = simulated_liftoff(tmp_path)
+    print(f"simulated lift-off {sim:.6f} s, HIL lift-off {s['liftoff_time']:.3f} s")
+    assert 5.2 < s["liftoff_time"] < 5.4
+    # The host sent the driver to IDLE at the end.
+    assert "state 0" in emu.stop()
+    # python-can reads the candump log: every step wrote a velocity
+    # set-point (ep 27) and read the estimates (RTR on eps 58, 59, 36, 21).
+    msgs = list(can.CanutilsLogReader(str(log)))
+    assert all(m.is_extended_id for m in msgs)
+    writes = [m for m in msgs if not m.is_remote_frame and (m.arbitration_id & 0xFFF) == 27]
+    reads = [m for m in msgs if m.is_remote_frame and (m.arbitration_id & 0xFFF) == 58]
+    assert len(writes) >= s["steps"] and len(reads) >= s["steps"]
+    assert all((m.arbitration_id >> 21) == 1 and ((m.arbitration_id >> 12) & 0xFF) == (HASH_3_1 & 0xFF) for m in writes)
+    idle = [m for m in msgs if m.is_remote_frame and (m.arbitration_id & 0xFFF) == 43]
+    assert idle and idle[-1].timestamp >= msgs[-1].timestamp - 1e-3
+
+
+def test_a_silent_emulator_ends_the_run_in_idle_within_the_timeout(emulator, tmp_path):
+    emulator("--silent-after", "1.0")
+    r, log, _, _ = hil_run(tmp_path, "--reply-timeout", "0.02", "--max-missed", "3")
+    assert r.returncode == 1 and "no reply" in r.stderr, r.stderr
+    msgs = list(can.CanutilsLogReader(str(log)))
+    replies = [m for m in msgs if not m.is_remote_frame and (m.arbitration_id & 0xFFF) in (58, 59, 36, 21)]
+    idle = [m for m in msgs if m.is_remote_frame and (m.arbitration_id & 0xFFF) == 43]
+    assert idle, "the host must command IDLE"
+    gap = idle[-1].timestamp - replies[-1].timestamp
+    assert gap < 3 * 0.02 + 0.03, f"IDLE {gap:.3f} s after the last reply"
+
+
+def test_a_silent_host_is_dropped_to_idle_by_the_watchdog(emulator):
+    from tinymovr import destroy_router, init_router
+    from tinymovr.config import create_device
+    import time
+
+    emu = emulator()
+    init_router(can.Bus, {"interface": "socketcan", "channel": "vcan0"})
+    try:
+        tm = create_device(node_id=1)
+        tm.watchdog.timeout = 0.1
+        tm.watchdog.enabled = True
+        tm.controller.velocity_mode()
+        assert int(tm.controller.state) == 2
+        time.sleep(0.3)  # the host says nothing
+        assert int(tm.controller.state) == 0
+        assert int(tm.errors) == 0 and int(tm.controller.errors) == 0  # a trip is no error
+    finally:
+        destroy_router()
+    assert "watchdog trips 1" in emu.stop()
+
+
+def test_an_unknown_protocol_hash_is_refused(emulator, tmp_path):
+    emulator("--hash", str(0x12345678))
+    r, log, _, _ = hil_run(tmp_path)
+    assert r.returncode == 1 and "protocol hash 305419896" in r.stderr, r.stderr
+    # Nothing but the hash read was sent.
+    sent = [m for m in can.CanutilsLogReader(str(log)) if m.is_remote_frame or (m.arbitration_id & 0xFFF) != 0]
+    assert [m.arbitration_id for m in sent if m.is_remote_frame] == [0x200000]
+
+
+def test_an_error_bit_set_by_the_driver_stops_the_run(emulator, tmp_path):
+    emulator("--error-after", "1.0")
+    r, _, _, _ = hil_run(tmp_path)
+    assert r.returncode == 1 and "system 0x01" in r.stderr, r.stderr
