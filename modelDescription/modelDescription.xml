@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{56a41b26-67b4-24ec-376f-2c5fc71799d5}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{4a6746b7-ff71-b07f-13a8-5254bba5af6b}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -168,6 +168,21 @@
     <ScalarVariable name="jumps" valueReference="222" description="Number of lift-offs so far" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
+    <ScalarVariable name="hil" valueReference="12" description="1: the motor is the real Tinymovr driver on `hil_interface` (hardware in the loop); 0: simulated" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="1" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="hil_interface" valueReference="13" description="SocketCAN interface of the driver (e.g. can0); must be given when hil = 1" causality="parameter" variability="fixed" initial="exact">
+      <String start=""/>
+    </ScalarVariable>
+    <ScalarVariable name="hil_node" valueReference="14" description="CAN node id of the driver" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="255" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="hil_watchdog" valueReference="15" description="Watchdog timeout set in the driver: it goes IDLE when the host is silent this long" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.1"/>
+    </ScalarVariable>
+    <ScalarVariable name="measured" valueReference="223" description="1 when psi, psi_dot, I_q and tau are measured by the driver (hardware in the loop), 0 when simulated" causality="output" variability="discrete" initial="calculated">
+      <Integer/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -194,6 +209,7 @@
       <Unknown index="35"/>
       <Unknown index="36"/>
       <Unknown index="37"/>
+      <Unknown index="42"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="15"/>
@@ -219,6 +235,7 @@
       <Unknown index="35"/>
       <Unknown index="36"/>
       <Unknown index="37"/>
+      <Unknown index="42"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

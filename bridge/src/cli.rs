@@ -33,6 +33,10 @@ pub struct BridgeArgs {
     /// a number, true/false, or a string). Repeatable.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
+    /// Hardware in the loop: the FMU drives the real motor driver on this
+    /// SocketCAN interface (sets the FMU's `hil` = 1 and `hil_interface`).
+    #[arg(long, value_name = "INTERFACE")]
+    pub hil: Option<String>,
     /// Preload the libpython of this interpreter (for pythonfmu FMUs).
     #[arg(long, value_name = "PYTHON")]
     pub python: Option<PathBuf>,
@@ -84,7 +88,14 @@ pub fn options(a: &BridgeArgs) -> Result<Options, String> {
         instance: a.name.clone(),
         config,
         realtime: a.realtime.then_some(a.step),
-        start_values: parse_sets(&a.set)?,
+        start_values: {
+            let mut m = parse_sets(&a.set)?;
+            if let Some(iface) = &a.hil {
+                m.insert("hil".into(), Value::from(1));
+                m.insert("hil_interface".into(), Value::String(iface.clone()));
+            }
+            m
+        },
         python: a.python.clone(),
     })
 }

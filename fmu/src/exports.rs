@@ -136,6 +136,7 @@ pub extern "C" fn fmi2Instantiate(
         model: Model::new(),
         logger,
         last_step: fmi2Status::OK,
+        strings: Vec::new(),
     });
     let p = Box::into_raw(inst);
     registry::insert(Kind::Instance, p as usize);
@@ -264,10 +265,22 @@ pub extern "C" fn fmi2GetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    _value: *mut fmi2String,
+    value: *mut fmi2String,
 ) -> fmi2Status {
-    with_instance(c, "fmi2GetString", allowed::GET, |_| {
-        none_of_type(slice(vr, nvr, "vr")?, "String")
+    with_instance(c, "fmi2GetString", allowed::GET, |inst| {
+        let vrs = slice(vr, nvr, "vr")?;
+        let out = slice_mut(value, nvr, "value")?;
+        let strings = inst.model.get_strings(vrs)?;
+        // FMI 2.0: the strings stay valid until the next call on this
+        // instance; the instance keeps them.
+        inst.strings = strings
+            .into_iter()
+            .map(|s| std::ffi::CString::new(s.replace('\0', "")).expect("NULs removed"))
+            .collect();
+        for (slot, s) in out.iter_mut().zip(&inst.strings) {
+            *slot = s.as_ptr();
+        }
+        OK
     })
 }
 
@@ -318,10 +331,22 @@ pub extern "C" fn fmi2SetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    _value: *const fmi2String,
+    value: *const fmi2String,
 ) -> fmi2Status {
-    with_instance(c, "fmi2SetString", allowed::SET, |_| {
-        none_of_type(slice(vr, nvr, "vr")?, "String")
+    with_instance(c, "fmi2SetString", allowed::SET, |inst| {
+        let vrs = slice(vr, nvr, "vr")?;
+        let ptrs = slice(value, nvr, "value")?;
+        let mut vals = Vec::with_capacity(ptrs.len());
+        for &p in ptrs {
+            let s = c_str(p).ok_or("a String value is NULL")?;
+            vals.push(
+                s.to_str()
+                    .map_err(|_| "a String value is not UTF-8")?
+                    .to_string(),
+            );
+        }
+        inst.model.set_strings(vrs, &vals)?;
+        OK
     })
 }
 
@@ -336,6 +361,7 @@ fn new_state(m: Model) -> fmi2FMUstate {
 #[no_mangle]
 pub extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
     with_instance(c, "fmi2GetFMUstate", allowed::ANY, |inst| {
+        inst.model.check_state_allowed()?;
         let slot = out(FMUstate, "FMUstate")?;
         if slot.is_null() {
             *slot = new_state(inst.model.clone());
@@ -352,6 +378,7 @@ pub extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate)
 #[no_mangle]
 pub extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
     with_instance(c, "fmi2SetFMUstate", allowed::ANY, |inst| {
+        inst.model.check_state_allowed()?;
         // SAFETY: see fmi2GetFMUstate.
         inst.model = unsafe { state_mut(FMUstate) }?.clone();
         OK

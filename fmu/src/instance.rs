@@ -12,6 +12,8 @@ pub struct Instance {
     pub logger: Logger,
     /// Status of the last fmi2DoStep (fmi2GetStatus(fmi2DoStepStatus)).
     pub last_step: fmi2Status,
+    /// What the last fmi2GetString returned (valid until the next call).
+    pub strings: Vec<std::ffi::CString>,
 }
 
 /// Sets of states in which a call is allowed (FMI 2.0.4, section 4.2.4).

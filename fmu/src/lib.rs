@@ -11,6 +11,7 @@
 pub mod exports;
 pub mod ffi_types;
 mod hash;
+pub mod hil;
 pub mod instance;
 pub mod logging;
 pub mod model;

@@ -6,6 +6,7 @@
 //! A `Model` is exactly what an FMU state (fmi2GetFMUstate) captures: it is
 //! Clone + serde, and the stepper inside continues bit for bit from a copy.
 
+use crate::hil::{HilHandle, HilSettings};
 use crate::variables::{self, Causality, Slot, VarType, Variable};
 use serde::{Deserialize, Serialize};
 use wheelbot::control::{ControlMode, Profile, Reference};
@@ -45,10 +46,11 @@ impl Mode {
 }
 
 /// A start or current value of a scalar variable.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Value {
     Real(f64),
     Integer(i32),
+    String(String),
 }
 
 /// What a successful fmi2DoStep did.
@@ -86,6 +88,9 @@ pub struct Model {
     liftoff_time: f64,
     landing_time: f64,
     ended: bool,
+    hil: HilSettings,
+    /// The hardware plant while `hil` = 1 runs (never serialized).
+    plant_hil: HilHandle,
 }
 
 impl Default for Model {
@@ -142,6 +147,8 @@ impl Model {
             liftoff_time: NOT_YET,
             landing_time: NOT_YET,
             ended: false,
+            hil: HilSettings::default(),
+            plant_hil: HilHandle::default(),
         }
     }
 
@@ -178,6 +185,10 @@ impl Model {
             Slot::ControlMode => Value::Integer(self.control_mode),
             Slot::PsiDotRef => Value::Real(self.inputs.psi_dot_ref),
             Slot::TauCmd => Value::Real(self.inputs.tau_cmd),
+            Slot::Hil => Value::Integer(i32::from(self.hil.enabled)),
+            Slot::HilInterface => Value::String(self.hil.interface.clone()),
+            Slot::HilNode => Value::Integer(self.hil.node),
+            Slot::HilWatchdog => Value::Real(self.hil.watchdog),
             _ => return None,
         })
     }
@@ -186,6 +197,13 @@ impl Model {
     /// are those the current parameters give at t = 0 (FMI lets a master
     /// read outputs in Initialization Mode).
     fn outputs(&self) -> Res<Outputs> {
+        if let Some(p) = &self.plant_hil.0 {
+            use wheelbot::sim::Plant;
+            return Ok(p
+                .lock()
+                .map_err(|_| "the HIL plant failed".to_string())?
+                .outputs());
+        }
         match &self.stepper {
             Some(s) => Ok(s.outputs()),
             None => Stepper::with_inputs(self.config(), self.inputs)
@@ -232,6 +250,7 @@ impl Model {
                 }
                 Slot::PsiDotRef => self.inputs.psi_dot_ref = x,
                 Slot::TauCmd => self.inputs.tau_cmd = x,
+                Slot::HilWatchdog => self.hil.watchdog = x,
                 _ => unreachable!("check_settable lets only parameters and inputs through"),
             }
         }
@@ -257,7 +276,9 @@ impl Model {
             match lookup(vr, VarType::Integer)?.slot {
                 Slot::Reference => self.reference = x,
                 Slot::ControlMode => self.control_mode = x,
-                _ => unreachable!("the only settable Integers are the two parameters"),
+                Slot::Hil => self.hil.enabled = x == 1,
+                Slot::HilNode => self.hil.node = x,
+                _ => unreachable!("the settable Integers are parameters"),
             }
         }
         Ok(())
@@ -306,6 +327,7 @@ impl Model {
         };
         for (v, slot) in vars.iter().zip(out.iter_mut()) {
             *slot = match (v.slot, &o) {
+                (Slot::Measured, _) => i32::from(self.plant_hil.0.is_some()),
                 (Slot::Phase, Some(o)) => o.phase as i32,
                 (Slot::Jumps, Some(o)) => i32::try_from(o.jumps).unwrap_or(i32::MAX),
                 _ => match self.stored(v) {
@@ -313,6 +335,41 @@ impl Model {
                     _ => unreachable!("Integer parameters are stored"),
                 },
             };
+        }
+        Ok(())
+    }
+
+    /// fmi2SetString. All or nothing.
+    pub fn set_strings(&mut self, vrs: &[u32], values: &[String]) -> Res<()> {
+        for &vr in vrs {
+            self.check_settable(lookup(vr, VarType::String)?)?;
+        }
+        for (&vr, x) in vrs.iter().zip(values) {
+            match lookup(vr, VarType::String)?.slot {
+                Slot::HilInterface => self.hil.interface = x.clone(),
+                _ => unreachable!("the only String is a parameter"),
+            }
+        }
+        Ok(())
+    }
+
+    /// fmi2GetString.
+    pub fn get_strings(&self, vrs: &[u32]) -> Res<Vec<String>> {
+        vrs.iter()
+            .map(|&vr| match self.stored(lookup(vr, VarType::String)?) {
+                Some(Value::String(s)) => Ok(s),
+                _ => unreachable!("Strings are stored"),
+            })
+            .collect()
+    }
+
+    /// A hardware run cannot be copied or rolled back.
+    pub fn check_state_allowed(&self) -> Res<()> {
+        if self.plant_hil.0.is_some() {
+            return Err(
+                "a hardware-in-the-loop run has no FMU state: the motor cannot be rolled back"
+                    .into(),
+            );
         }
         Ok(())
     }
@@ -358,6 +415,9 @@ impl Model {
     /// stays in Initialization Mode, so a master may correct and retry.
     pub fn exit_initialization_mode(&mut self) -> Res<()> {
         let s = Stepper::with_inputs(self.config(), self.inputs).map_err(|e| e.to_string())?;
+        if self.hil.enabled {
+            self.plant_hil = crate::hil::connect(&self.hil, self.config())?;
+        }
         self.time = s.time();
         self.stepper = Some(s);
         self.mode = Mode::StepComplete;
@@ -394,6 +454,9 @@ impl Model {
                     "the step would end at t = {target}, after stopTime = {stop}"
                 ));
             }
+        }
+        if let Some(p) = self.plant_hil.0.clone() {
+            return self.do_step_hil(&p, target);
         }
         let stepper = self.stepper.as_mut().expect("StepComplete has a stepper");
         let dt = target - stepper.time();
@@ -438,7 +501,51 @@ impl Model {
         })
     }
 
+    /// fmi2DoStep with the driver in the loop: the plant keeps wall-clock
+    /// pace; a hardware fault (the driver is then in IDLE) ends the run
+    /// with fmi2Error.
+    fn do_step_hil(
+        &mut self,
+        p: &std::sync::Arc<std::sync::Mutex<wheelbot_hil::plant::HilPlant>>,
+        target: f64,
+    ) -> Res<StepReport> {
+        use wheelbot::sim::Plant;
+        let mut plant = p.lock().map_err(|_| "the HIL plant failed".to_string())?;
+        plant.set_inputs(self.inputs).map_err(|e| e.to_string())?;
+        let dt = target - plant.time();
+        let adv = match plant.advance(dt) {
+            Ok(a) => a,
+            Err(e) => {
+                self.mode = Mode::Error;
+                return Err(e.to_string());
+            }
+        };
+        let o = plant.outputs();
+        if o.jumps > 0 && self.liftoff_time == NOT_YET {
+            self.liftoff_time = o.time;
+        }
+        if adv.terminated {
+            self.landing_time = adv.time;
+            self.time = adv.time;
+            self.ended = true;
+            self.mode = Mode::StepFailed;
+        } else {
+            self.time = target;
+        }
+        Ok(StepReport {
+            events: Vec::new(),
+            ended: adv.terminated,
+            time: self.time,
+        })
+    }
+
+    /// fmi2Terminate; with the driver in the loop, it is sent to IDLE.
     pub fn terminate(&mut self) {
+        if let Some(p) = &self.plant_hil.0 {
+            if let Ok(mut p) = p.lock() {
+                p.driver().close();
+            }
+        }
         self.mode = Mode::Terminated;
     }
 }

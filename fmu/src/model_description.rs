@@ -37,6 +37,7 @@ pub fn start_value(v: &Variable) -> Option<String> {
     Some(match Model::new().stored(v)? {
         Value::Real(x) => num(x),
         Value::Integer(i) => i.to_string(),
+        Value::String(s) => s,
     })
 }
 
@@ -255,6 +256,7 @@ pub fn documentation_html() -> String {
         let ty = match v.ty {
             VarType::Real => "Real",
             VarType::Integer => "Integer",
+            VarType::String => "String",
         };
         h.push_str(&format!(
             "<tr><td><code>{}</code></td><td>{}</td><td>{ty}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",

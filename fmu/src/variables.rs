@@ -12,6 +12,7 @@
 pub enum VarType {
     Real,
     Integer,
+    String,
 }
 
 impl VarType {
@@ -19,6 +20,7 @@ impl VarType {
         match self {
             VarType::Real => "Real",
             VarType::Integer => "Integer",
+            VarType::String => "String",
         }
     }
 }
@@ -73,6 +75,11 @@ pub enum Slot {
     LandingTime,
     Phase,
     Jumps,
+    Hil,
+    HilInterface,
+    HilNode,
+    HilWatchdog,
+    Measured,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -311,6 +318,45 @@ pub const VARIABLES: &[Variable] = &[
         "Number of lift-offs so far",
         S::Jumps,
     ),
+    // Hardware in the loop (off unless `hil` = 1 and an interface is named).
+    int_param(
+        "hil",
+        12,
+        (0, 1),
+        "1: the motor is the real Tinymovr driver on `hil_interface` (hardware in the loop); 0: simulated",
+        S::Hil,
+    ),
+    v(
+        "hil_interface",
+        13,
+        T::String,
+        C::Parameter,
+        V::Fixed,
+        None,
+        "SocketCAN interface of the driver (e.g. can0); must be given when hil = 1",
+        S::HilInterface,
+    ),
+    int_param("hil_node", 14, (0, 255), "CAN node id of the driver", S::HilNode),
+    v(
+        "hil_watchdog",
+        15,
+        T::Real,
+        C::Parameter,
+        V::Fixed,
+        Some("s"),
+        "Watchdog timeout set in the driver: it goes IDLE when the host is silent this long",
+        S::HilWatchdog,
+    ),
+    v(
+        "measured",
+        223,
+        T::Integer,
+        C::Output,
+        V::Discrete,
+        None,
+        "1 when psi, psi_dot, I_q and tau are measured by the driver (hardware in the loop), 0 when simulated",
+        S::Measured,
+    ),
 ];
 
 /// The variable with value reference `vr`, if any.
@@ -405,7 +451,7 @@ mod tests {
                         v.name
                     );
                 }
-                VarType::Integer => assert!(v.unit.is_none()),
+                VarType::Integer | VarType::String => assert!(v.unit.is_none()),
             }
         }
     }

@@ -116,12 +116,7 @@ fn variables_units_and_structure() {
                 sv["name"]
             );
         } else {
-            assert_eq!(
-                ty.as_str(),
-                "Integer",
-                "{}: a Real without unit",
-                sv["name"]
-            );
+            assert_ne!(ty.as_str(), "Real", "{}: a Real without unit", sv["name"]);
         }
         // Outputs are calculated (no start); parameters and inputs carry one.
         assert_eq!(

@@ -140,3 +140,70 @@ def test_an_error_bit_set_by_the_driver_stops_the_run(emulator, tmp_path):
     emulator("--error-after", "1.0")
     r, _, _, _ = hil_run(tmp_path)
     assert r.returncode == 1 and "system 0x01" in r.stderr, r.stderr
+
+
+def test_the_fmu_with_the_driver_in_the_loop(emulator, tmp_path):
+    from fmpy import simulate_fmu
+
+    fmu = str(ROOT / "target" / "fmu" / "WheelPendulum.fmu")
+    emu = emulator("--tick", "0.001")
+    r = simulate_fmu(
+        fmu, start_values={"reference": 1, "hil": 1, "hil_interface": "vcan0", "hil_watchdog": 0.5},
+        output_interval=1e-3, stop_time=0.5, output=["psi_dot", "psi_dot_target", "I_q", "x", "measured"],
+    )
+    # The motor outputs are the driver's: measured, and following the
+    # reference ramp -2t (a P loop lags it a little).
+    assert all(r["measured"] == 1)
+    assert abs(r["psi_dot"][-1] - r["psi_dot_target"][-1]) < 0.2, (r["psi_dot"][-1], r["psi_dot_target"][-1])
+    assert r["x"][-1] != 0.0  # the bodies move with the measured motion
+    # fmi2Terminate / fmi2FreeInstance sent the driver to IDLE.
+    assert "state 0" in emu.stop()
+
+
+def test_the_fmu_reports_a_silent_driver_as_an_error(emulator):
+    from fmpy import simulate_fmu
+
+    fmu = str(ROOT / "target" / "fmu" / "WheelPendulum.fmu")
+    emulator("--tick", "0.001", "--silent-after", "1.0")
+    with pytest.raises(Exception, match="no reply|fmi2Error|status"):
+        simulate_fmu(fmu, start_values={"reference": 1, "hil": 1, "hil_interface": "vcan0", "hil_watchdog": 0.5},
+                     output_interval=1e-3, stop_time=3.0)
+
+
+def test_the_bridge_serves_the_fmu_with_the_driver_in_the_loop(emulator, tmp_path):
+    import signal
+    import time
+
+    import zenoh
+
+    sys_path = str(ROOT / "examples")
+    import sys
+
+    sys.path.insert(0, sys_path)
+    from zenoh_step import RemoteFmu, client_config
+
+    emu = emulator("--tick", "0.001")
+    p = subprocess.Popen(
+        [str(ROOT / "target" / "release" / "wheelbot"), "bridge", "--fmu", str(ROOT / "target" / "fmu" / "WheelPendulum.fmu"),
+         "--hil", "vcan0", "--set", "hil_watchdog=0.5", "--set", "reference=1", "--listen", "tcp/127.0.0.1:7449"],
+        stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        s = zenoh.open(client_config("tcp/127.0.0.1:7449"))
+        deadline = time.time() + 30
+        while True:
+            try:
+                fmu = RemoteFmu(s, "wheelbot/wheel", timeout=2.0)
+                break
+            except Exception:
+                assert time.time() < deadline and p.poll() is None
+                time.sleep(0.2)
+        for _ in range(100):
+            r = fmu.step(1e-3)
+        assert r["outputs"]["measured"] == 1
+        assert abs(r["time"] - 0.1) < 1e-9
+        s.close()
+    finally:
+        p.send_signal(signal.SIGINT)
+        assert p.wait(timeout=10) == 0
+    assert "state 0" in emu.stop()

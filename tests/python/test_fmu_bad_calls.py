@@ -218,3 +218,27 @@ def test_unsupported_functions_answer_error(fmu):
     assert fmu.fmi2GetDirectionalDerivative(c, vrs(0), 1, vrs(0), 1, reals(1.0), reals(0.0)) == fmi2Error
     assert "not supported" in last_error(fmu)
     fmu.fmi2FreeInstance(c)
+
+
+def test_hardware_in_the_loop_needs_an_interface_and_never_crashes(fmu):
+    c = fmu.instantiate(fmu.guid)
+    assert fmu.fmi2SetInteger(c, vrs(fmu.vr["hil"]), 1, ints(1)) == fmi2OK
+    assert fmu.fmi2EnterInitializationMode(c) == fmi2OK
+    assert fmu.fmi2ExitInitializationMode(c) == fmi2Error
+    assert "hil_interface" in last_error(fmu)
+    # This machine's kernel has no CAN: opening the socket fails cleanly.
+    fmu.lib.fmi2SetString.argtypes = [C.c_void_p, C.POINTER(C.c_uint), C.c_size_t, C.POINTER(C.c_char_p)]
+    fmu.lib.fmi2GetString.argtypes = [C.c_void_p, C.POINTER(C.c_uint), C.c_size_t, C.POINTER(C.c_char_p)]
+    names = (C.c_char_p * 1)(b"vcan9")
+    assert fmu.lib.fmi2SetString(c, vrs(fmu.vr["hil_interface"]), 1, names) == fmi2OK
+    back = (C.c_char_p * 1)()
+    assert fmu.lib.fmi2GetString(c, vrs(fmu.vr["hil_interface"]), 1, back) == fmi2OK
+    assert back[0] == b"vcan9"
+    assert fmu.fmi2ExitInitializationMode(c) == fmi2Error
+    assert "vcan9" in last_error(fmu)
+    # Simulated again: fine.
+    assert fmu.fmi2SetInteger(c, vrs(fmu.vr["hil"]), 1, ints(0)) == fmi2OK
+    assert fmu.fmi2ExitInitializationMode(c) == fmi2OK
+    m = ints(-1)
+    assert fmu.fmi2GetInteger(c, vrs(fmu.vr["measured"]), 1, m) == fmi2OK and m[0] == 0
+    fmu.fmi2FreeInstance(c)
