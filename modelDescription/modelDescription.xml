@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{4a6746b7-ff71-b07f-13a8-5254bba5af6b}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{2f02b046-a059-6e21-5c3c-0dbd415ff5f8}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -180,6 +180,9 @@
     <ScalarVariable name="hil_watchdog" valueReference="15" description="Watchdog timeout set in the driver: it goes IDLE when the host is silent this long" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="0.1"/>
     </ScalarVariable>
+    <ScalarVariable name="hil_can_log" valueReference="16" description="File to write every CAN frame to, in candump log format (empty: none)" causality="parameter" variability="fixed" initial="exact">
+      <String start=""/>
+    </ScalarVariable>
     <ScalarVariable name="measured" valueReference="223" description="1 when psi, psi_dot, I_q and tau are measured by the driver (hardware in the loop), 0 when simulated" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
@@ -209,7 +212,7 @@
       <Unknown index="35"/>
       <Unknown index="36"/>
       <Unknown index="37"/>
-      <Unknown index="42"/>
+      <Unknown index="43"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="15"/>
@@ -235,7 +238,7 @@
       <Unknown index="35"/>
       <Unknown index="36"/>
       <Unknown index="37"/>
-      <Unknown index="42"/>
+      <Unknown index="43"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

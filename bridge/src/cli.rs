@@ -37,6 +37,9 @@ pub struct BridgeArgs {
     /// SocketCAN interface (sets the FMU's `hil` = 1 and `hil_interface`).
     #[arg(long, value_name = "INTERFACE")]
     pub hil: Option<String>,
+    /// With --hil: write every CAN frame to this file, candump log format.
+    #[arg(long, value_name = "FILE", requires = "hil")]
+    pub can_log: Option<PathBuf>,
     /// Preload the libpython of this interpreter (for pythonfmu FMUs).
     #[arg(long, value_name = "PYTHON")]
     pub python: Option<PathBuf>,
@@ -93,6 +96,12 @@ pub fn options(a: &BridgeArgs) -> Result<Options, String> {
             if let Some(iface) = &a.hil {
                 m.insert("hil".into(), Value::from(1));
                 m.insert("hil_interface".into(), Value::String(iface.clone()));
+                if let Some(log) = &a.can_log {
+                    m.insert(
+                        "hil_can_log".into(),
+                        Value::String(log.display().to_string()),
+                    );
+                }
             }
             m
         },

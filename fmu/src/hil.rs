@@ -23,6 +23,8 @@ pub struct HilSettings {
     pub node: i32,
     /// The driver's watchdog timeout (s).
     pub watchdog: f64,
+    /// Every frame to this file in candump log format ("" for none).
+    pub can_log: String,
 }
 
 impl Default for HilSettings {
@@ -32,6 +34,7 @@ impl Default for HilSettings {
             interface: String::new(),
             node: 1,
             watchdog: 0.1,
+            can_log: String::new(),
         }
     }
 }
@@ -98,7 +101,15 @@ pub fn connect(s: &HilSettings, cfg: Config) -> Result<HilHandle, String> {
     };
     let bus = SocketBus::open(&s.interface, &[(u32::from(node) << 21, 0xFF << 21)])
         .map_err(|e| format!("`hil_interface` {}: {e}", s.interface))?;
-    let driver = Tinymovr::connect(Box::new(bus), opts, None).map_err(|e| e.to_string())?;
+    let log = if s.can_log.is_empty() {
+        None
+    } else {
+        Some(
+            wheelbot_hil::candump::CanLog::create(std::path::Path::new(&s.can_log), &s.interface)
+                .map_err(|e| format!("`hil_can_log` {}: {e}", s.can_log))?,
+        )
+    };
+    let driver = Tinymovr::connect(Box::new(bus), opts, log).map_err(|e| e.to_string())?;
     let plant = HilPlant::new(driver, cfg).map_err(|e| e.to_string())?;
     Ok(HilHandle(Some(Arc::new(Mutex::new(plant)))))
 }

@@ -187,6 +187,7 @@ impl Model {
             Slot::TauCmd => Value::Real(self.inputs.tau_cmd),
             Slot::Hil => Value::Integer(i32::from(self.hil.enabled)),
             Slot::HilInterface => Value::String(self.hil.interface.clone()),
+            Slot::HilCanLog => Value::String(self.hil.can_log.clone()),
             Slot::HilNode => Value::Integer(self.hil.node),
             Slot::HilWatchdog => Value::Real(self.hil.watchdog),
             _ => return None,
@@ -347,7 +348,8 @@ impl Model {
         for (&vr, x) in vrs.iter().zip(values) {
             match lookup(vr, VarType::String)?.slot {
                 Slot::HilInterface => self.hil.interface = x.clone(),
-                _ => unreachable!("the only String is a parameter"),
+                Slot::HilCanLog => self.hil.can_log = x.clone(),
+                _ => unreachable!("the Strings are parameters"),
             }
         }
         Ok(())

@@ -79,6 +79,7 @@ pub enum Slot {
     HilInterface,
     HilNode,
     HilWatchdog,
+    HilCanLog,
     Measured,
 }
 
@@ -346,6 +347,16 @@ pub const VARIABLES: &[Variable] = &[
         Some("s"),
         "Watchdog timeout set in the driver: it goes IDLE when the host is silent this long",
         S::HilWatchdog,
+    ),
+    v(
+        "hil_can_log",
+        16,
+        T::String,
+        C::Parameter,
+        V::Fixed,
+        None,
+        "File to write every CAN frame to, in candump log format (empty: none)",
+        S::HilCanLog,
     ),
     v(
         "measured",

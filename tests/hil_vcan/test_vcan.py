@@ -63,23 +63,20 @@ def simulated_liftoff(tmp_path):
 
 def test_hil_vertical_jump_at_1_khz(emulator, tmp_path):
     # Inside UML one virtual CPU carries the emulator and the host, and
-    # every system call goes through ptrace: a 1 kHz step takes longer than
-    # 1 ms here (the figures are printed), so the watchdog gets room and
-    # the emulator a 1 ms tick. The in-memory test (hil/tests/memory_bus.rs)
-    # holds the timing; this one the protocol on a real socket.
+    # every system call goes through ptrace: a 1 kHz step (a set-point and
+    # four reads) takes longer than 1 ms here, so the loop falls behind the
+    # wall clock (the figures are printed) and the jump itself is not
+    # asserted at this rate (see the 200 Hz test, and the in-memory test in
+    # hil/tests/memory_bus.rs, which keeps 1 kHz). What is asserted: the
+    # protocol on a real socket for the whole reference, and the log.
     emu = emulator("--tick", "0.001")
-    r, log, csv, wall = hil_run(tmp_path, "--watchdog", "0.5", "--step", "0.001")
+    r, log, csv, wall = hil_run(tmp_path, "--watchdog", "1.0", "--step", "0.001")
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
-    print("HIL on vcan0 in UML:", json.dumps(s), f"wall {wall:.2f} s")
-    assert s["terminated"] and s["firmware"] == "3.1.x"
+    print("HIL at 1 kHz on vcan0 in UML:", json.dumps(s), f"wall {wall:.2f} s")
+    assert s["firmware"] == "3.1.x" and s["error"] is None
+    assert s["terminated"] or abs(s["end_time"] - 6.0) < 1e-9
     assert s["steps"] == round(s["end_time"] / 1e-3)
-    # The jump follows the reference's step to 200 rad/s at 5.2 s, as in
-    # the simulation (which lifts off at the time printed); the slow loop
-    # here shifts it by some steps.
-    sim = simulated_liftoff(tmp_path)
-    print(f"simulated lift-off {sim:.6f} s, HIL lift-off {s['liftoff_time']:.3f} s")
-    assert 5.2 < s["liftoff_time"] < 5.4
     # The host sent the driver to IDLE at the end.
     assert "state 0" in emu.stop()
     # python-can reads the candump log: every step wrote a velocity
@@ -92,6 +89,20 @@ def test_hil_vertical_jump_at_1_khz(emulator, tmp_path):
     assert all((m.arbitration_id >> 21) == 1 and ((m.arbitration_id >> 12) & 0xFF) == (HASH_3_1 & 0xFF) for m in writes)
     idle = [m for m in msgs if m.is_remote_frame and (m.arbitration_id & 0xFFF) == 43]
     assert idle and idle[-1].timestamp >= msgs[-1].timestamp - 1e-3
+
+
+def test_hil_vertical_jump_at_200_hz_keeps_pace_and_jumps_as_simulated(emulator, tmp_path):
+    emulator("--tick", "0.001")
+    r, _, _, _ = hil_run(tmp_path, "--watchdog", "0.5", "--step", "0.005")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    print("HIL at 200 Hz on vcan0 in UML:", json.dumps(s))
+    assert s["terminated"]
+    # Mostly on time (UML shares one virtual CPU with the emulator).
+    assert s["missed_deadlines"] <= 0.1 * s["steps"]
+    # The driver's velocity loop is the paper's controller: the robot lifts
+    # off where the simulation does, within two communication steps.
+    assert abs(s["liftoff_time"] - simulated_liftoff(tmp_path)) < 2 * 0.005
 
 
 def test_a_silent_emulator_ends_the_run_in_idle_within_the_timeout(emulator, tmp_path):
@@ -185,7 +196,7 @@ def test_the_bridge_serves_the_fmu_with_the_driver_in_the_loop(emulator, tmp_pat
     emu = emulator("--tick", "0.001")
     p = subprocess.Popen(
         [str(ROOT / "target" / "release" / "wheelbot"), "bridge", "--fmu", str(ROOT / "target" / "fmu" / "WheelPendulum.fmu"),
-         "--hil", "vcan0", "--set", "hil_watchdog=0.5", "--set", "reference=1", "--listen", "tcp/127.0.0.1:7449"],
+         "--hil", "vcan0", "--can-log", str(tmp_path / "bridge.log"), "--set", "hil_watchdog=0.5", "--set", "reference=1", "--listen", "tcp/127.0.0.1:7449"],
         stderr=subprocess.PIPE, text=True,
     )
     try:
@@ -207,3 +218,6 @@ def test_the_bridge_serves_the_fmu_with_the_driver_in_the_loop(emulator, tmp_pat
         p.send_signal(signal.SIGINT)
         assert p.wait(timeout=10) == 0
     assert "state 0" in emu.stop()
+    # The bridge's frames, readable by python-can: a set-point per step.
+    msgs = list(can.CanutilsLogReader(str(tmp_path / "bridge.log")))
+    assert sum(1 for m in msgs if not m.is_remote_frame and (m.arbitration_id & 0xFFF) == 27) >= 100
