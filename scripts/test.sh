@@ -10,6 +10,8 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/pip install -q --disable-pip-version-check -r requirements-test.txt
 export WHEELBOT_PYTHON="$PWD/.venv/bin/python"
+# The SocketCAN tests boot a User-Mode Linux kernel with vcan.
+scripts/uml-vcan-deps.sh
 
 cargo fmt --all --check
 cargo clippy --workspace --all-targets -- -D warnings
