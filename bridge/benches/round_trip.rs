@@ -126,6 +126,36 @@ fn main() {
         })
         .wait()
         .unwrap();
+    // A third baseline for the diagnosis: the same echo, but answered from
+    // another thread (the hop every bridge request takes to its FMU
+    // thread), with the same busy-poll before sleeping.
+    let (hop_tx, hop_rx) = std::sync::mpsc::channel::<Query>();
+    let big2 = vec![b'x'; reply_len];
+    std::thread::spawn(move || loop {
+        let until = Instant::now() + Duration::from_micros(300);
+        let q = loop {
+            match hop_rx.try_recv() {
+                Ok(q) => break Some(q),
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => break None,
+                Err(_) if Instant::now() < until => std::hint::spin_loop(),
+                Err(_) => break hop_rx.recv().ok(),
+            }
+        };
+        match q {
+            Some(q) => {
+                let _ = q.reply("bench/echo_hop", big2.clone()).wait();
+            }
+            None => return,
+        }
+    });
+    let echo_hop = bridge
+        .session()
+        .declare_queryable("bench/echo_hop")
+        .callback(move |q: Query| {
+            let _ = hop_tx.send(q);
+        })
+        .wait()
+        .unwrap();
     std::thread::sleep(Duration::from_millis(300));
 
     // Interleaved, so that both see the same machine state (caches, CPU
@@ -173,8 +203,13 @@ fn main() {
     println!("{N} round trips each after {WARMUP} warm-up; step reply {reply_len} B JSON, {bin_len} B binary");
     print("bare echo (5 B reply)", &echo, None);
     print(&format!("bare echo ({reply_len} B reply)"), &echo_b, None);
+    print(
+        &format!("echo via a thread hop ({reply_len} B)"),
+        &hop,
+        Some(&echo_b),
+    );
     print("bridge step, JSON (1 ms, rolling)", &json, Some(&echo_b));
     print("bridge step, binary", &bin, Some(&echo));
-    drop((echo_small, echo_big));
+    drop((echo_small, echo_big, echo_hop));
     bridge.stop().unwrap();
 }

@@ -17,6 +17,15 @@ use wheelbot_hil::tinymovr::spec::{
 };
 use wheelbot_hil::transport::memory::{pair, MemoryBus};
 
+/// The tests here run one at a time: they keep wall-clock pace.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 struct Running {
     stop: Arc<AtomicBool>,
     thread: JoinHandle<Emulator>,
@@ -65,6 +74,7 @@ fn vertical_jump() -> Config {
 
 #[test]
 fn hil_vertical_jump_at_1_khz_follows_the_simulation() {
+    let _one_at_a_time = serial();
     let (bus, emu) = emulator(Faults::default());
     let driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
     let mut hil = HilPlant::new(driver, vertical_jump()).unwrap();
@@ -142,6 +152,7 @@ fn hil_vertical_jump_at_1_khz_follows_the_simulation() {
 
 #[test]
 fn a_silent_driver_is_detected_and_commanded_idle_within_the_timeout() {
+    let _one_at_a_time = serial();
     let (bus, emu) = emulator(Faults {
         silent_after: Some(0.3),
         ..Faults::default()
@@ -174,6 +185,7 @@ fn a_silent_driver_is_detected_and_commanded_idle_within_the_timeout() {
 
 #[test]
 fn a_silent_host_is_dropped_to_idle_by_the_watchdog() {
+    let _one_at_a_time = serial();
     let (bus, emu) = emulator(Faults::default());
     let mut driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
     driver.measure().unwrap();
@@ -191,6 +203,7 @@ fn a_silent_host_is_dropped_to_idle_by_the_watchdog() {
 
 #[test]
 fn an_unknown_protocol_hash_is_refused_before_anything_is_sent() {
+    let _one_at_a_time = serial();
     let (bus, emu) = emulator(Faults {
         hash: Some(0x1234_5678),
         ..Faults::default()
@@ -205,6 +218,7 @@ fn an_unknown_protocol_hash_is_refused_before_anything_is_sent() {
 
 #[test]
 fn an_error_bit_stops_the_run() {
+    let _one_at_a_time = serial();
     let (bus, emu) = emulator(Faults {
         error_at: Some((0.2, SYSTEM_ERROR_UNDERVOLTAGE)),
         ..Faults::default()
