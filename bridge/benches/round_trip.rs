@@ -183,6 +183,12 @@ fn main() {
     };
     let [echo_b, json] =
         measure_interleaved([&mut || echo_big_q(), &mut || step_json(&mut remote)]);
+    let [hop, _] = measure_interleaved([
+        &mut || {
+            raw_query(&client, "bench/echo_hop", Some(b"0.001".to_vec()), T).unwrap();
+        },
+        &mut || echo_big_q(),
+    ]);
     remote.reset().unwrap();
     let bin_len = remote.do_step_bin(1e-3).unwrap().3.len() * 8 + 16;
     let mut bin_steps = 0;
