@@ -230,75 +230,10 @@ impl Tinymovr {
             .map_err(|e| HilError::Bus(format!("write failed: {e}")))
     }
 
-    /// Sends a read of `id` and waits for the data frame with that id;
-    /// a lost reply is retried until `max_missed` in a row.
+    /// One read of `id` (see [`Tinymovr::read_ids`]).
     fn request(&mut self, id: u32, ty: Ty, name: &'static str) -> Result<Value, HilError> {
-        if self.closed {
-            return Err(HilError::Closed);
-        }
-        self.send(&Frame::remote(id, 0))?;
-        self.wait_reply(id, ty, name, Instant::now() + self.opts.reply_timeout)
-    }
-
-    fn wait_reply(
-        &mut self,
-        id: u32,
-        ty: Ty,
-        name: &'static str,
-        deadline: Instant,
-    ) -> Result<Value, HilError> {
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            if left.is_zero() {
-                self.missed += 1;
-                if self.missed >= self.opts.max_missed {
-                    return Err(HilError::NoReply {
-                        endpoint: name,
-                        missed: self.missed,
-                    });
-                }
-                self.send(&Frame::remote(id, 0))?;
-                return self.wait_reply(id, ty, name, Instant::now() + self.opts.reply_timeout);
-            }
-            match self
-                .bus
-                .recv(left)
-                .map_err(|e| HilError::Bus(format!("read failed: {e}")))?
-            {
-                Some(BusEvent::Frame(f)) => {
-                    if let Some(v) = self.accept(&f, id, ty) {
-                        return v;
-                    }
-                }
-                Some(BusEvent::Error {
-                    bus_off,
-                    description,
-                }) => {
-                    return Err(HilError::Bus(if bus_off {
-                        format!("bus-off ({description})")
-                    } else {
-                        description
-                    }))
-                }
-                None => {}
-            }
-        }
-    }
-
-    /// The reply to `id`, if `f` is it (anything else on the bus is skipped).
-    fn accept(&mut self, f: &Frame, id: u32, ty: Ty) -> Option<Result<Value, HilError>> {
-        if let Some(l) = &mut self.log {
-            let _ = l.log(f);
-        }
-        if f.rtr || f.id != id {
-            return None;
-        }
-        self.frames += 1;
-        self.missed = 0;
-        Some(
-            Value::decode(ty, f.payload())
-                .map_err(|e| HilError::Bus(format!("malformed reply: {e}"))),
-        )
+        let [v] = self.read_ids([id], [ty], [name])?;
+        Ok(v)
     }
 
     fn read(&mut self, ep: Ep) -> Result<Value, HilError> {
@@ -396,15 +331,20 @@ impl Tinymovr {
         self.guard(r)
     }
 
-    /// Reads several endpoints in one round trip: all requests go out back
-    /// to back, the replies (each on its request's id) are collected in any
-    /// order. A reply still missing after the timeout is asked again, up to
-    /// `max_missed` times.
-    fn read_many<const N: usize>(&mut self, eps: [Ep; N]) -> Result<[Value; N], HilError> {
+    /// Reads several ids in one round trip: all requests go out back to
+    /// back, the replies (each on its request's id) are collected in any
+    /// order, anything else on the bus is skipped (and logged). A reply still
+    /// missing after the timeout is asked again, up to `max_missed` times in
+    /// a row.
+    fn read_ids<const N: usize>(
+        &mut self,
+        ids: [u32; N],
+        tys: [Ty; N],
+        names: [&'static str; N],
+    ) -> Result<[Value; N], HilError> {
         if self.closed {
             return Err(HilError::Closed);
         }
-        let ids = eps.map(|e| self.id(e));
         let mut got: [Option<Value>; N] = [None; N];
         loop {
             for k in 0..N {
@@ -418,19 +358,26 @@ impl Tinymovr {
                 if left.is_zero() {
                     break;
                 }
-                match self
+                let event = self
                     .bus
                     .recv(left)
-                    .map_err(|e| HilError::Bus(format!("read failed: {e}")))?
-                {
+                    .map_err(|e| HilError::Bus(format!("read failed: {e}")))?;
+                match event {
                     Some(BusEvent::Frame(f)) => {
-                        if let Some(k) =
-                            (0..N).find(|&k| got[k].is_none() && !f.rtr && f.id == ids[k])
-                        {
-                            if let Some(v) = self.accept(&f, ids[k], def(eps[k]).ty) {
-                                got[k] = Some(v?);
-                            }
+                        if let Some(l) = &mut self.log {
+                            let _ = l.log(&f);
                         }
+                        let Some(k) =
+                            (0..N).find(|&k| got[k].is_none() && !f.rtr && f.id == ids[k])
+                        else {
+                            continue;
+                        };
+                        self.frames += 1;
+                        self.missed = 0;
+                        got[k] = Some(
+                            Value::decode(tys[k], f.payload())
+                                .map_err(|e| HilError::Bus(format!("malformed reply: {e}")))?,
+                        );
                     }
                     Some(BusEvent::Error {
                         bus_off,
@@ -445,18 +392,24 @@ impl Tinymovr {
                     None => {}
                 }
             }
-            if let Some(k) = (0..N).find(|&k| got[k].is_none()) {
-                self.missed += 1;
-                if self.missed >= self.opts.max_missed {
-                    return Err(HilError::NoReply {
-                        endpoint: def(eps[k]).name,
-                        missed: self.missed,
-                    });
+            match (0..N).find(|&k| got[k].is_none()) {
+                None => return Ok(got.map(|v| v.expect("all replies are in"))),
+                Some(k) => {
+                    self.missed += 1;
+                    if self.missed >= self.opts.max_missed {
+                        return Err(HilError::NoReply {
+                            endpoint: names[k],
+                            missed: self.missed,
+                        });
+                    }
                 }
-                continue;
             }
-            return Ok(got.map(|v| v.expect("all replies are in")));
         }
+    }
+
+    fn read_many<const N: usize>(&mut self, eps: [Ep; N]) -> Result<[Value; N], HilError> {
+        let ids = eps.map(|e| self.id(e));
+        self.read_ids(ids, eps.map(|e| def(e).ty), eps.map(|e| def(e).name))
     }
 
     /// Reads the estimates, and that the driver is still in closed loop

@@ -116,7 +116,11 @@ def test_a_silent_emulator_ends_the_run_in_idle_within_the_timeout(emulator, tmp
     idle = [m for m in msgs if m.is_remote_frame and (m.arbitration_id & 0xFFF) == 43]
     assert idle, "the host must command IDLE"
     gap = idle[-1].timestamp - replies[-1].timestamp
-    assert gap < 3 * 0.02 + 0.03, f"IDLE {gap:.3f} s after the last reply"
+    # Three unanswered reads of 20 ms each, every wait rounded up to the
+    # UML kernel's timer tick (up to 10 ms; gaps of 60 to 90 ms are seen),
+    # plus the step in which the silence began.
+    assert gap < 3 * (0.02 + 0.01) + 0.03, f"IDLE {gap:.3f} s after the last reply"
+    print(f"silent driver: IDLE {gap * 1e3:.1f} ms after its last reply")
 
 
 def test_a_silent_host_is_dropped_to_idle_by_the_watchdog(emulator):
