@@ -122,18 +122,14 @@ fn hil_vertical_jump_at_1_khz_follows_the_simulation() {
     // torque limit as current limit) updated at 4 kHz on set-points held
     // for 1 ms: the relative rate follows the simulation closely while the
     // ramp is slow, and the robot lifts off within a few steps of it.
+    // Before 5 s the reference is the ramp -2t: a step that starts late by
+    // `j` lets the emulated driver run on the older set-point, off by up to
+    // 2 j rad/s; add the P loop's lag (2 rad/s² times its 6.5 ms).
+    let bound = 0.02 + 2.0 * 2.0 * stats.max_jitter.as_secs_f64();
     assert!(
-        worst_psi_dot < 0.05,
-        "psi_dot differs by {worst_psi_dot} rad/s before 5 s"
+        worst_psi_dot < bound,
+        "psi_dot differs by {worst_psi_dot} rad/s before 5 s (bound {bound})"
     );
-    let sim_lift = sim
-        .events()
-        .iter()
-        .find(|e| e.kind == wheelbot::sim::EventKind::Liftoff)
-        .unwrap()
-        .outputs
-        .time;
-    let lift = hil_lift.expect("the HIL run lifts off");
     assert!(
         (lift - sim_lift).abs() < 0.01,
         "HIL lift-off {lift} vs simulation {sim_lift}"
