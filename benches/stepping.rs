@@ -10,6 +10,13 @@
 //! - `vertical_jump_1kHz/*`: the paper's whole vertical jump at 1 kHz
 //!   communication: our stepper, and the same RK4 with events located by
 //!   linear interpolation between steps.
+//! - `slipping_1ms/*`: one 1 ms step while the hoop slides (a hoop thrown
+//!   along the floor at 2 m/s without spin, `mu` = 0.05, so that it slides
+//!   for 2 s), next to the same stepper rolling (`rolling_1ms`'s set-up in
+//!   the full model).
+//! - `full_model_1kHz/*`: the whole 8 s vertical run of the full contact
+//!   model (slips, impacts, several flights) at 1 kHz, next to the paper
+//!   model's run to its landing.
 //!
 //! The accuracy-matched RK4 step is found at start-up and printed.
 
@@ -18,14 +25,35 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 use wheelbot::control::{Profile, Reference, Segment};
 use wheelbot::physics::{dynamics, dynamics::ix, Contact, Params, State};
-use wheelbot::sim::{Config, Stepper};
+use wheelbot::sim::{Config, ContactModel, InitialState, Inputs, Phase, Stepper};
 
+/// The paper's model (the figures before the contact model are of it).
 fn cfg(rtol: f64) -> Config {
     Config {
         reference: Reference::Profile(Profile::VerticalJump),
+        contact: ContactModel::Paper,
         rtol,
         ..Config::default()
     }
+}
+
+fn full(rtol: f64) -> Config {
+    Config {
+        contact: ContactModel::Full,
+        ..cfg(rtol)
+    }
+}
+
+/// A hoop thrown along the floor without spin, sliding for about 2 s.
+fn sliding() -> Stepper {
+    let mut c = full(1e-9);
+    c.reference = Reference::Input;
+    c.params.mu = 0.05;
+    let init = InitialState {
+        x_dot: 2.0,
+        ..InitialState::default()
+    };
+    Stepper::with_initial(c, Inputs::default(), init).unwrap()
 }
 
 fn stepper_at(t: f64, rtol: f64) -> Stepper {
@@ -47,6 +75,7 @@ fn state_of(s: &Stepper) -> State {
         o.x_dot,
         o.y_dot,
         o.motor_work,
+        o.friction_loss,
     ])
 }
 
@@ -106,6 +135,7 @@ fn rk4_vertical_jump(p: &Params, m: usize) -> f64 {
                         y[ix::Y_D] = 0.0;
                     }
                 }
+                Contact::Slipping { .. } => unreachable!("the paper's model does not slip"),
                 Contact::Flight => {
                     // Landing once the hoop has been above the ground (the
                     // no-slip flight starts with a sub-micrometre dip).
@@ -250,6 +280,62 @@ fn benches(c: &mut Criterion) {
     });
     g.bench_function(format!("rk4_fixed_{m}_substeps"), |b| {
         b.iter(|| rk4_vertical_jump(&p, m))
+    });
+    g.finish();
+
+    let slide = sliding();
+    {
+        let mut s = slide.clone();
+        for _ in 0..n {
+            s.advance(1e-3).unwrap();
+        }
+        assert_eq!(s.outputs().phase, Phase::Slipping, "slides through the bench");
+    }
+    let rolling_full = {
+        let mut s = Stepper::new(full(1e-9)).unwrap();
+        s.advance(1.0).unwrap();
+        s
+    };
+    let mut g = c.benchmark_group("slipping_1ms");
+    for (name, start) in [("slipping", &slide), ("rolling", &rolling_full)] {
+        g.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                per_step(
+                    iters,
+                    n,
+                    || start.clone(),
+                    |mut s| {
+                        for _ in 0..n {
+                            s.advance(1e-3).unwrap();
+                            black_box(s.outputs());
+                        }
+                    },
+                )
+            })
+        });
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("full_model_1kHz");
+    g.sample_size(10);
+    g.bench_function("paper_model_to_landing", |b| {
+        b.iter(|| {
+            let mut s = Stepper::new(cfg(1e-9)).unwrap();
+            while !s.advance(1e-3).unwrap().terminated {
+                black_box(s.outputs());
+            }
+            s.time()
+        })
+    });
+    g.bench_function("full_model_8s", |b| {
+        b.iter(|| {
+            let mut s = Stepper::new(full(1e-9)).unwrap();
+            for _ in 0..8000 {
+                s.advance(1e-3).unwrap();
+                black_box(s.outputs());
+            }
+            s.time()
+        })
     });
     g.finish();
 }

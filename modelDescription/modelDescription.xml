@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{c8746403-3b47-1537-af7b-bb130e071601}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{fddaa7bf-678b-cd86-4767-950b2fd65bc6}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -84,6 +84,18 @@
     <ScalarVariable name="K_t" valueReference="8" description="Motor torque constant, I_q = tau / K_t" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m/A" min="1e-6" max="100.0" start="0.025129727856615054"/>
     </ScalarVariable>
+    <ScalarVariable name="contact_model" valueReference="19" description="0 the paper&apos;s model (rolling without slip; the run ends at the first landing), 1 slip, impacts and repeated jumps" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="1" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="mu" valueReference="20" description="Coulomb friction coefficient between hoop and floor (contact_model = 1)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0.0" max="10.0" start="0.4"/>
+    </ScalarVariable>
+    <ScalarVariable name="e_n" valueReference="21" description="Normal restitution at an impact (Stronge&apos;s, energetic), 0 plastic to 1 elastic" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0.0" max="1.0" start="0.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="v_bounce" valueReference="22" description="A rebound slower than this ends in contact, not another bounce" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s" min="1e-6" max="1.0" start="0.01"/>
+    </ScalarVariable>
     <ScalarVariable name="rtol" valueReference="9" description="Relative tolerance of the integrator" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="1e-14" max="0.01" start="1e-9"/>
     </ScalarVariable>
@@ -165,7 +177,7 @@
     <ScalarVariable name="liftoff_time" valueReference="219" description="Time of the first lift-off (exact, located as an event); -1 until then" causality="output" variability="discrete" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
-    <ScalarVariable name="landing_time" valueReference="220" description="Time of the first landing (the run ends there); -1 until then" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="landing_time" valueReference="220" description="Time of the first landing (with contact_model = 0 the run ends there); -1 until then" causality="output" variability="discrete" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
     <ScalarVariable name="phase" valueReference="221" description="0 rolling, 1 slipping, 2 flight" causality="output" variability="discrete" initial="calculated">
@@ -189,16 +201,24 @@
     <ScalarVariable name="hil_can_log" valueReference="16" description="File to write every CAN frame to, in candump log format (empty: none)" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
+    <ScalarVariable name="v_slip" valueReference="224" description="Contact-point velocity x_dot - R phi_dot on the ground (0 in flight)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="friction_loss" valueReference="225" description="Work friction dissipated while slipping (never negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <ScalarVariable name="impact_loss" valueReference="226" description="Kinetic energy the impacts took (never negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <ScalarVariable name="landings" valueReference="227" description="Number of landings so far" causality="output" variability="discrete" initial="calculated">
+      <Integer/>
+    </ScalarVariable>
     <ScalarVariable name="measured" valueReference="223" description="1 when psi, psi_dot, I_q and tau are measured by the driver (hardware in the loop), 0 when simulated" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="17"/>
-      <Unknown index="18"/>
-      <Unknown index="19"/>
-      <Unknown index="20"/>
       <Unknown index="21"/>
       <Unknown index="22"/>
       <Unknown index="23"/>
@@ -218,13 +238,17 @@
       <Unknown index="37"/>
       <Unknown index="38"/>
       <Unknown index="39"/>
-      <Unknown index="45"/>
+      <Unknown index="40"/>
+      <Unknown index="41"/>
+      <Unknown index="42"/>
+      <Unknown index="43"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="17"/>
-      <Unknown index="18"/>
-      <Unknown index="19"/>
-      <Unknown index="20"/>
       <Unknown index="21"/>
       <Unknown index="22"/>
       <Unknown index="23"/>
@@ -244,7 +268,15 @@
       <Unknown index="37"/>
       <Unknown index="38"/>
       <Unknown index="39"/>
-      <Unknown index="45"/>
+      <Unknown index="40"/>
+      <Unknown index="41"/>
+      <Unknown index="42"/>
+      <Unknown index="43"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -27,12 +27,14 @@ fn small_rolling_oscillation_has_the_linearised_frequency() {
     st.set_inputs(Inputs {
         tau_cmd: 1e-4,
         psi_dot_ref: 0.0,
+        ..Inputs::default()
     })
     .unwrap();
     st.advance(0.01).unwrap();
     st.set_inputs(Inputs {
         tau_cmd: 0.0,
         psi_dot_ref: 0.0,
+        ..Inputs::default()
     })
     .unwrap();
     // Zero crossings of θ, located by linear interpolation on a fine grid.

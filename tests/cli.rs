@@ -30,10 +30,13 @@ fn vertical_jump_writes_csv_plot_and_summary() {
         dir.path().join("r.svg"),
         dir.path().join("s.json"),
     );
+    // The paper's model: the run ends at the first landing.
     let o = wheelbot(&[
         "simulate",
         "--reference",
         "vertical-jump",
+        "--set",
+        "contact_model=0",
         "--out",
         out.to_str().unwrap(),
         "--plot",

@@ -23,14 +23,16 @@ fn bad_steps_and_inputs_are_refused_and_change_nothing() {
     assert!(matches!(
         st.set_inputs(Inputs {
             psi_dot_ref: f64::NAN,
-            tau_cmd: 0.0
+            tau_cmd: 0.0,
+            ..Inputs::default()
         }),
         Err(StepError::BadInput("psi_dot_ref", _))
     ));
     assert!(st
         .set_inputs(Inputs {
             psi_dot_ref: 0.0,
-            tau_cmd: f64::INFINITY
+            tau_cmd: f64::INFINITY,
+            ..Inputs::default()
         })
         .is_err());
     assert_eq!(st, before);
@@ -40,8 +42,10 @@ fn bad_steps_and_inputs_are_refused_and_change_nothing() {
 fn run_ends_at_the_first_landing_and_refuses_to_go_on() {
     let mut st = vj();
     let mut last = None;
+    let mut kinds = Vec::new();
     for _ in 0..10_000 {
         let a = st.advance(1e-2).unwrap();
+        kinds.extend(st.new_events().iter().map(|e| e.kind));
         if a.terminated {
             last = Some(a.time);
             break;
@@ -53,7 +57,7 @@ fn run_ends_at_the_first_landing_and_refuses_to_go_on() {
     let o = st.outputs();
     assert_eq!(o.time, t_land);
     assert!(o.y.abs() < 1e-9 && o.y_dot < 0.0);
-    assert_eq!(st.events().last().unwrap().kind, EventKind::Landing);
+    assert_eq!(kinds.last(), Some(&EventKind::Landing));
     assert!(matches!(st.advance(1e-3), Err(StepError::Terminated(_))));
 }
 
@@ -63,9 +67,8 @@ fn run_ends_at_the_first_landing_and_refuses_to_go_on() {
 fn communication_grid_does_not_change_the_trajectory() {
     let times = |h: f64| {
         let mut st = vj();
-        while !st.advance(h).unwrap().terminated {}
-        let ev: Vec<f64> = st.events().iter().map(|e| e.outputs.time).collect();
-        ev
+        let ev = st.run_until(f64::INFINITY, h).unwrap();
+        ev.iter().map(|e| e.outputs.time).collect::<Vec<f64>>()
     };
     let a = times(1e-4);
     assert_eq!(a.len(), 4, "lift-off, two apexes, landing: {a:?}");
@@ -100,12 +103,14 @@ fn input_changes_take_effect_at_the_communication_point() {
     a.set_inputs(Inputs {
         psi_dot_ref: -5.0,
         tau_cmd: 0.0,
+        ..Inputs::default()
     })
     .unwrap();
     a.advance(0.7).unwrap();
     a.set_inputs(Inputs {
         psi_dot_ref: 8.0,
         tau_cmd: 0.0,
+        ..Inputs::default()
     })
     .unwrap();
     a.advance(0.3).unwrap();
@@ -114,6 +119,7 @@ fn input_changes_take_effect_at_the_communication_point() {
     b.set_inputs(Inputs {
         psi_dot_ref: -5.0,
         tau_cmd: 0.0,
+        ..Inputs::default()
     })
     .unwrap();
     for _ in 0..70 {
@@ -122,6 +128,7 @@ fn input_changes_take_effect_at_the_communication_point() {
     b.set_inputs(Inputs {
         psi_dot_ref: 8.0,
         tau_cmd: 0.0,
+        ..Inputs::default()
     })
     .unwrap();
     b.advance(0.3).unwrap();
@@ -150,6 +157,7 @@ fn a_torque_step_lifts_off_at_the_instant_of_the_step() {
     st.set_inputs(Inputs {
         tau_cmd: 0.1,
         psi_dot_ref: 0.0,
+        ..Inputs::default()
     })
     .unwrap();
     let mut t_swing = None;
@@ -168,11 +176,12 @@ fn a_torque_step_lifts_off_at_the_instant_of_the_step() {
     st.set_inputs(Inputs {
         tau_cmd: -p.tau_max,
         psi_dot_ref: 0.0,
+        ..Inputs::default()
     })
     .unwrap();
     st.advance(1e-4).unwrap();
     let lo = st
-        .events()
+        .new_events()
         .iter()
         .find(|e| e.kind == EventKind::Liftoff)
         .expect("lift-off");

@@ -4,8 +4,10 @@
 //! The expectations come from the FMI 2.0 standard and the interface
 //! (shared/INTERFACE.md), not from recorded output: a restored state must
 //! continue exactly like a run that was never interrupted (bit for bit,
-//! the FMU is deterministic), instances must not share state, the run ends
-//! with a Discard at the first landing, and bad requests are errors.
+//! the FMU is deterministic), through slips, impacts and flights in the full
+//! contact model; instances must not share state; the paper's model ends
+//! with a Discard at the first landing, the full one goes on; and bad
+//! requests are errors.
 
 mod support;
 
@@ -26,10 +28,25 @@ fn open() -> Fmu {
     Fmu::open(support::wheel_pendulum_fmu()).unwrap()
 }
 
+/// The contact models: 0 (the paper's, ends at the first landing) and
+/// 1 (slip, impacts, repeated jumps; the default).
+const PAPER: i32 = 0;
+const FULL: i32 = 1;
+/// Steps of an uninterrupted run: the paper's model lands by 10 s, the
+/// full one runs 8 s (several flights, slips and impacts).
+fn end_of(contact: i32) -> u32 {
+    if contact == PAPER {
+        10_000
+    } else {
+        8_000
+    }
+}
+
 /// An initialised instance running the built-in vertical jump.
-fn jump(fmu: &Fmu, name: &str) -> Instance {
+fn jump(fmu: &Fmu, name: &str, contact: i32) -> Instance {
     let inst = fmu.instantiate(name, false, false).unwrap();
     inst.set_integer_by_name("reference", 1).unwrap();
+    inst.set_integer_by_name("contact_model", contact).unwrap();
     inst.initialize(0.0, None).unwrap();
     inst
 }
@@ -58,18 +75,27 @@ fn steps_to(inst: &Instance, from: u32, to: u32) {
     }
 }
 
-/// An uninterrupted run from 0 to the end (landing): the outputs at SAVE_AT
-/// and everything after it.
-fn uninterrupted(fmu: &Fmu) -> (Outputs, Vec<(StepStatus, Outputs)>) {
-    let inst = jump(fmu, "uninterrupted");
+/// An uninterrupted run from 0 to the end (the landing in the paper's
+/// model, 8 s in the full one): the outputs at SAVE_AT and everything after.
+fn uninterrupted(fmu: &Fmu, contact: i32) -> (Outputs, Vec<(StepStatus, Outputs)>) {
+    let inst = jump(fmu, "uninterrupted", contact);
     steps_to(&inst, 0, SAVE_AT);
     let at_save = support::all_outputs(&inst);
-    let rest = run(&inst, SAVE_AT, 10_000);
-    assert_eq!(
-        rest.last().unwrap().0,
-        StepStatus::Discard,
-        "the vertical jump should end with a Discard at landing within 10 s"
-    );
+    let rest = run(&inst, SAVE_AT, end_of(contact));
+    if contact == PAPER {
+        assert_eq!(
+            rest.last().unwrap().0,
+            StepStatus::Discard,
+            "the vertical jump should end with a Discard at landing within 10 s"
+        );
+    } else {
+        assert!(rest.iter().all(|r| r.0 == StepStatus::Ok));
+        let landings = inst.get_integer_by_name("landings").unwrap();
+        assert!(
+            landings >= 2,
+            "the restored run must cross impacts: {landings} landings"
+        );
+    }
     (at_save, rest)
 }
 
@@ -86,10 +112,16 @@ fn assert_same_run(what: &str, got: &[(StepStatus, Outputs)], want: &[(StepStatu
 
 #[test]
 fn get_set_state_continues_bit_for_bit() {
-    let fmu = open();
-    let (at_save, reference) = uninterrupted(&fmu);
+    for contact in [PAPER, FULL] {
+        get_set_state_case(contact);
+    }
+}
 
-    let inst = jump(&fmu, "interrupted");
+fn get_set_state_case(contact: i32) {
+    let fmu = open();
+    let (at_save, reference) = uninterrupted(&fmu, contact);
+
+    let inst = jump(&fmu, "interrupted", contact);
     steps_to(&inst, 0, SAVE_AT);
     let saved = inst.get_fmu_state().unwrap();
     steps_to(&inst, SAVE_AT, WANDER_TO);
@@ -101,7 +133,7 @@ fn get_set_state_continues_bit_for_bit() {
         at_save,
         "outputs right after the restore"
     );
-    let continued = run(&inst, SAVE_AT, 10_000);
+    let continued = run(&inst, SAVE_AT, end_of(contact));
     assert_same_run("get/set FMU state", &continued, &reference);
     // The same state can be restored again (it is not consumed).
     inst.set_fmu_state(&saved).unwrap();
@@ -111,10 +143,16 @@ fn get_set_state_continues_bit_for_bit() {
 
 #[test]
 fn serialized_state_continues_bit_for_bit_here_and_in_a_second_instance() {
-    let fmu = open();
-    let (at_save, reference) = uninterrupted(&fmu);
+    for contact in [PAPER, FULL] {
+        serialized_state_case(contact);
+    }
+}
 
-    let inst = jump(&fmu, "serializing");
+fn serialized_state_case(contact: i32) {
+    let fmu = open();
+    let (at_save, reference) = uninterrupted(&fmu, contact);
+
+    let inst = jump(&fmu, "serializing", contact);
     steps_to(&inst, 0, SAVE_AT);
     let bytes = inst.serialize_state().unwrap();
     assert!(!bytes.is_empty());
@@ -123,7 +161,7 @@ fn serialized_state_continues_bit_for_bit_here_and_in_a_second_instance() {
     assert_eq!(support::all_outputs(&inst), at_save);
     assert_same_run(
         "serialize/deserialize",
-        &run(&inst, SAVE_AT, 10_000),
+        &run(&inst, SAVE_AT, end_of(contact)),
         &reference,
     );
 
@@ -134,15 +172,19 @@ fn serialized_state_continues_bit_for_bit_here_and_in_a_second_instance() {
     second.initialize(0.0, None).unwrap();
     second.deserialize_state(&bytes).unwrap();
     assert_eq!(second.get_integer_by_name("reference").unwrap(), 1);
+    assert_eq!(
+        second.get_integer_by_name("contact_model").unwrap(),
+        contact
+    );
     assert_eq!(support::all_outputs(&second), at_save);
     assert_same_run(
         "state restored in a second instance",
-        &run(&second, SAVE_AT, 10_000),
+        &run(&second, SAVE_AT, end_of(contact)),
         &reference,
     );
 
     // Serialising is deterministic: the same state gives the same bytes.
-    let third = jump(&fmu, "third");
+    let third = jump(&fmu, "third", contact);
     steps_to(&third, 0, SAVE_AT);
     assert_eq!(third.serialize_state().unwrap(), bytes);
 }
@@ -218,7 +260,7 @@ fn parallel_instances_match_a_serial_run() {
 #[test]
 fn vertical_jump_ends_with_discard_at_landing() {
     let fmu = open();
-    let inst = jump(&fmu, "jump");
+    let inst = jump(&fmu, "jump", PAPER);
     assert_eq!(inst.get_real_by_name("liftoff_time").unwrap(), -1.0);
     assert_eq!(inst.get_real_by_name("landing_time").unwrap(), -1.0);
     assert_eq!(
@@ -263,7 +305,7 @@ fn vertical_jump_ends_with_discard_at_landing() {
 #[test]
 fn unknown_names_and_wrong_types_are_errors() {
     let fmu = open();
-    let inst = jump(&fmu, "names");
+    let inst = jump(&fmu, "names", FULL);
     assert!(matches!(
         inst.get_real_by_name("no_such_variable"),
         Err(Error::UnknownVariable(n)) if n == "no_such_variable"
@@ -304,7 +346,7 @@ fn unknown_names_and_wrong_types_are_errors() {
 #[test]
 fn corrupted_serialized_state_is_refused() {
     let fmu = open();
-    let source = jump(&fmu, "source");
+    let source = jump(&fmu, "source", FULL);
     steps_to(&source, 0, SAVE_AT);
     let good = source.serialize_state().unwrap();
 
@@ -331,7 +373,7 @@ fn corrupted_serialized_state_is_refused() {
         ("another FMU's state", &trivial_state),
     ];
     for (what, bytes) in cases {
-        let inst = jump(&fmu, "target");
+        let inst = jump(&fmu, "target", FULL);
         steps_to(&inst, 0, 10);
         let before = support::all_outputs(&inst);
         match inst.deserialize_state(bytes) {
@@ -361,6 +403,6 @@ fn corrupted_serialized_state_is_refused() {
         );
     }
     // The good buffer is still accepted.
-    let inst = jump(&fmu, "target");
+    let inst = jump(&fmu, "target", FULL);
     inst.deserialize_state(&good).unwrap();
 }

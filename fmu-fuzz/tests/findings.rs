@@ -106,6 +106,8 @@ fn status_queries_follow_the_standard() {
         let t = target();
         let s = Session::new(&t);
         assert_eq!(s.set_integer("reference", 1), OK);
+        // The paper's contact model: its run ends (Discard) at the landing.
+        assert_eq!(s.set_integer("contact_model", 0), OK);
         s.init();
         assert_eq!(s.step(0.0, 1e-3), OK);
         let f = t.f();

@@ -553,18 +553,30 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
 
 fn log_events(inst: &Instance, events: &[wheelbot::sim::Event]) {
     for e in events {
-        let what = match e.kind {
-            EventKind::Liftoff => "lift-off",
-            EventKind::Apex => "apex",
-            EventKind::Landing => "landing",
-        };
         let o = &e.outputs;
+        let detail = match e.kind {
+            EventKind::Landing => {
+                format!(", y_dot = {:.6} m/s, v_slip = {:.6} m/s", o.y_dot, o.v_slip)
+            }
+            EventKind::Bounce => format!(", leaving at y_dot = {:.6} m/s", o.y_dot),
+            EventKind::SlipStart | EventKind::Stick | EventKind::SlipReversal => {
+                format!(
+                    ", lambda_1 = {:.6} N, lambda_2 = {:.6} N",
+                    o.lambda_1, o.lambda_2
+                )
+            }
+            _ => String::new(),
+        };
         inst.logger.log(
             fmi2Status::OK,
             Category::Events,
             &format!(
-                "{what} at t = {:.12} s: x = {:.6} m, y = {:.6} m, y_com = {:.6} m",
-                o.time, o.x, o.y, o.y_com
+                "{} at t = {:.12} s: x = {:.6} m, y = {:.6} m, y_com = {:.6} m{detail}",
+                e.kind.name(),
+                o.time,
+                o.x,
+                o.y,
+                o.y_com
             ),
         );
     }

@@ -11,7 +11,7 @@ use crate::variables::{self, Causality, Range, Slot, VarType, Variable};
 use serde::{Deserialize, Serialize};
 use wheelbot::control::{ControlMode, Profile, Reference};
 use wheelbot::physics::Params;
-use wheelbot::sim::{Config, Event, EventKind, Inputs, Outputs, StepError, Stepper};
+use wheelbot::sim::{Config, ContactModel, Event, EventKind, Inputs, Outputs, StepError, Stepper};
 
 /// States of an FMI 2.0 Co-Simulation instance (the synchronous subset:
 /// this FMU never returns fmi2Pending, so there is no stepInProgress or
@@ -93,6 +93,7 @@ pub struct Model {
     max_steps: i32,
     reference: i32,
     control_mode: i32,
+    contact_model: i32,
     inputs: Inputs,
     stop_time: Option<f64>,
     /// The communication time as the master knows it (the stepper's own
@@ -157,6 +158,7 @@ impl Model {
             max_steps: i32::try_from(cfg.max_steps).expect("default fits"),
             reference: 0,
             control_mode: 1,
+            contact_model: cfg.contact.code(),
             inputs: Inputs::default(),
             stop_time: None,
             time: 0.0,
@@ -189,6 +191,8 @@ impl Model {
             params: self.params,
             reference: reference_of(self.reference),
             control: control_of(self.control_mode),
+            // Stored only within its declared range (0 or 1).
+            contact: ContactModel::from_code(self.contact_model).unwrap_or(ContactModel::Full),
             rtol: self.rtol,
             h_max: self.h_max,
             // Stored only within its declared range, which is positive.
@@ -206,6 +210,7 @@ impl Model {
             Slot::MaxSteps => Value::Integer(self.max_steps),
             Slot::Reference => Value::Integer(self.reference),
             Slot::ControlMode => Value::Integer(self.control_mode),
+            Slot::ContactModel => Value::Integer(self.contact_model),
             Slot::PsiDotRef => Value::Real(self.inputs.psi_dot_ref),
             Slot::TauCmd => Value::Real(self.inputs.tau_cmd),
             Slot::Hil => Value::Integer(i32::from(self.hil.enabled)),
@@ -310,6 +315,7 @@ impl Model {
                 Slot::Reference => self.reference = x,
                 Slot::ControlMode => self.control_mode = x,
                 Slot::MaxSteps => self.max_steps = x,
+                Slot::ContactModel => self.contact_model = x,
                 Slot::Hil => self.hil.enabled = x == 1,
                 Slot::HilNode => self.hil.node = x,
                 _ => unreachable!("the settable Integers are parameters"),
@@ -366,6 +372,7 @@ impl Model {
                 (Slot::Measured, _) => i32::from(self.plant_hil.0.is_some()),
                 (Slot::Phase, Some(o)) => o.phase as i32,
                 (Slot::Jumps, Some(o)) => i32::try_from(o.jumps).unwrap_or(i32::MAX),
+                (Slot::Landings, Some(o)) => i32::try_from(o.landings).unwrap_or(i32::MAX),
                 _ => match self.stored(v) {
                     Some(Value::Integer(x)) => x,
                     _ => unreachable!("Integer parameters are stored"),
@@ -504,7 +511,7 @@ impl Model {
             if !self.rtol_set {
                 // The master's tolerance is a wish: outside rtol's range it
                 // is brought to the nearest end of it, and said so.
-                let r = wheelbot::sim::stepper::RTOL_RANGE;
+                let r = wheelbot::sim::config::RTOL_RANGE;
                 let used = tol.clamp(r.min, r.max);
                 if used != tol {
                     warning = Some(format!(
@@ -580,7 +587,11 @@ impl Model {
         }
         let adv = match stepper.advance(dt) {
             Ok(a) => a,
-            Err(e @ (StepError::StepSizeUnderflow(_) | StepError::NonFinite { .. })) => {
+            Err(
+                e @ (StepError::StepSizeUnderflow(_)
+                | StepError::NonFinite { .. }
+                | StepError::Contact { .. }),
+            ) => {
                 // The model cannot go on from here (a master may still
                 // restore an earlier FMU state).
                 self.mode = Mode::Error;
@@ -593,7 +604,7 @@ impl Model {
             let slot = match e.kind {
                 EventKind::Liftoff => &mut self.liftoff_time,
                 EventKind::Landing => &mut self.landing_time,
-                EventKind::Apex => continue,
+                _ => continue,
             };
             if *slot == NOT_YET {
                 *slot = e.outputs.time;
@@ -791,8 +802,13 @@ mod tests {
     }
 
     #[test]
-    fn vertical_jump_ends_at_the_landing() {
-        let mut m = initialized(1);
+    fn vertical_jump_ends_at_the_landing_in_the_paper_s_model() {
+        let mut m = Model::new();
+        m.set_integers(&[vr("reference"), vr("contact_model")], &[1, 0])
+            .unwrap();
+        m.setup_experiment(None, 0.0, None).unwrap();
+        m.enter_initialization_mode();
+        m.exit_initialization_mode().unwrap();
         let h = 1e-2;
         let mut t = 0.0;
         let report = loop {
@@ -809,5 +825,24 @@ mod tests {
         assert!(lift > 5.2 && land > lift, "{lift} {land}");
         assert_eq!(land, m.time());
         assert!(real(&m, "y").abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_full_model_lands_and_goes_on() {
+        let mut m = initialized(1);
+        let h = 1e-2;
+        let mut kinds = Vec::new();
+        for i in 0..800 {
+            let r = m.do_step(i as f64 * h, h).unwrap();
+            assert!(!r.ended, "the full model does not end the run");
+            kinds.extend(r.events.iter().map(|e| e.kind));
+        }
+        assert_eq!(m.mode, Mode::StepComplete);
+        let landings = kinds.iter().filter(|k| **k == EventKind::Landing).count();
+        let mut n = [0];
+        m.get_integers(&[vr("landings")], &mut n).unwrap();
+        assert!(landings > 1, "{kinds:?}");
+        assert_eq!(n[0] as usize, landings);
+        assert!(real(&m, "impact_loss") > 0.0 && real(&m, "friction_loss") > 0.0);
     }
 }

@@ -77,6 +77,8 @@ pub enum Slot {
     LandingTime,
     Phase,
     Jumps,
+    Landings,
+    ContactModel,
     Hil,
     HilInterface,
     HilNode,
@@ -229,7 +231,7 @@ const fn int_param(
 }
 
 use wheelbot::physics::params::{Range as CoreRange, RANGES};
-use wheelbot::sim::stepper::{H_MAX_RANGE, MAX_STEPS_RANGE, RTOL_RANGE};
+use wheelbot::sim::config::{H_MAX_RANGE, MAX_STEPS_RANGE, RTOL_RANGE};
 use Causality as C;
 
 /// The driver's watchdog timeout: at least a millisecond (a few control
@@ -251,6 +253,16 @@ pub const VARIABLES: &[Variable] = &[
     param(6, 6, "N.m.s/rad", "Proportional gain of the psi_dot controller"),
     param(7, 7, "N.m", "Motor torque limit (every control mode)"),
     param(8, 8, "N.m/A", "Motor torque constant, I_q = tau / K_t"),
+    int_param(
+        "contact_model",
+        19,
+        (0, 1),
+        "0 the paper's model (rolling without slip; the run ends at the first landing), 1 slip, impacts and repeated jumps",
+        S::ContactModel,
+    ),
+    param(9, 20, "1", "Coulomb friction coefficient between hoop and floor (contact_model = 1)"),
+    param(10, 21, "1", "Normal restitution at an impact (Stronge's, energetic), 0 plastic to 1 elastic"),
+    param(11, 22, "m/s", "A rebound slower than this ends in contact, not another bounce"),
     real_param(
         &RTOL_RANGE,
         9,
@@ -344,7 +356,7 @@ pub const VARIABLES: &[Variable] = &[
         C::Output,
         V::Discrete,
         Some("s"),
-        "Time of the first landing (the run ends there); -1 until then",
+        "Time of the first landing (with contact_model = 0 the run ends there); -1 until then",
         S::LandingTime,
     ),
     v(
@@ -402,6 +414,19 @@ pub const VARIABLES: &[Variable] = &[
         None,
         "File to write every CAN frame to, in candump log format (empty: none)",
         S::HilCanLog,
+    ),
+    output("v_slip", 224, "m/s", "Contact-point velocity x_dot - R phi_dot on the ground (0 in flight)"),
+    output("friction_loss", 225, "J", "Work friction dissipated while slipping (never negative)"),
+    output("impact_loss", 226, "J", "Kinetic energy the impacts took (never negative)"),
+    v(
+        "landings",
+        227,
+        T::Integer,
+        C::Output,
+        V::Discrete,
+        None,
+        "Number of landings so far",
+        S::Landings,
     ),
     v(
         "measured",

@@ -7,8 +7,12 @@
 //! `psi`, `psi_dot`, `I_q` and `tau = K_t I_q`. The bodies stay defined:
 //! the wheel–pendulum model is driven by the measured relative motion
 //! (over each step `psi''` is the constant that takes the model's `psi'`
-//! to the measured one), and it gives the hoop, the centre of mass and the
-//! contact forces; lift-off and landing are detected on it.
+//! to the measured one: the simulation's own stepper in
+//! `ControlMode::Relative`), and it gives the hoop, the centre of mass and
+//! the contact forces. Lift-off, slip, landing impacts and bounces are
+//! located on it exactly as in the simulation, with the contact model
+//! the configuration names (the paper's ends the run at the first
+//! landing; the full one goes on).
 //!
 //! Time is `i h` (counted, not summed: the reference switches on the step
 //! it should), and the schedule is `start + i h` on CLOCK_MONOTONIC with
@@ -21,8 +25,10 @@ use crate::driver::{Estimates, HilError, Tinymovr};
 pub use crate::loop_stats::LoopStats;
 use std::time::Duration;
 use wheelbot::control::ControlMode;
-use wheelbot::physics::{dynamics, dynamics::ix, Contact, Params, State};
-use wheelbot::sim::{Advance, Config, Inputs, Measured, Outputs, Plant, PlantError};
+use wheelbot::physics::Params;
+use wheelbot::sim::{
+    Advance, Config, InitialState, Inputs, Measured, Outputs, Plant, PlantError, Stepper,
+};
 
 /// Settings of the wall-clock loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,19 +101,13 @@ pub struct HilPlant {
     start: Option<u64>,
     opts: HilOptions,
     max_lateness: Duration,
-    y: State,
-    contact: Contact,
-    risen: bool,
-    jumps: u32,
+    /// The bodies, driven by the measured relative motion.
+    model: Stepper,
     meas: Estimates,
-    tau_model: f64,
     psi_dot_target: f64,
     terminated: bool,
     pub stats: LoopStats,
 }
-
-/// RK4 sub-steps of the body model per communication step.
-const SUBSTEPS: usize = 8;
 
 impl HilPlant {
     /// `driver` must be connected (in closed loop). The robot starts at
@@ -124,6 +124,11 @@ impl HilPlant {
         if let Err(e) = cfg.validate() {
             return Err(driver.abort(HilError::BadOption(format!("parameters: {e}"))));
         }
+        if cfg.control == ControlMode::Relative {
+            return Err(driver.abort(HilError::BadOption(
+                "the driver takes a velocity or a torque command, not a prescribed motion".into(),
+            )));
+        }
         let max_lateness = opts.max_lateness.unwrap_or(driver.limits().watchdog / 2);
         if max_lateness.is_zero() {
             return Err(driver.abort(HilError::BadOption("max_lateness must be positive".into())));
@@ -137,8 +142,18 @@ impl HilPlant {
                 meas.psi_dot
             ))));
         }
-        let mut y = State::zeros();
-        y[ix::THETA] = meas.psi;
+        let body = Config {
+            control: ControlMode::Relative,
+            ..cfg.clone()
+        };
+        let at_rest = InitialState {
+            theta: meas.psi,
+            ..InitialState::default()
+        };
+        let model = match Stepper::with_initial(body, Inputs::default(), at_rest) {
+            Ok(m) => m,
+            Err(e) => return Err(driver.abort(HilError::BadOption(format!("body model: {e}")))),
+        };
         Ok(HilPlant {
             driver,
             cfg,
@@ -151,12 +166,8 @@ impl HilPlant {
             start: None,
             opts,
             max_lateness,
-            y,
-            contact: Contact::Rolling,
-            risen: false,
-            jumps: 0,
+            model,
             meas,
-            tau_model: 0.0,
             psi_dot_target: 0.0,
             terminated: false,
             stats: LoopStats::with_capacity(opts.expected_steps),
@@ -180,53 +191,23 @@ impl HilPlant {
         &self.cfg.params
     }
 
-    /// Integrates the bodies over `h` with `psi''` = `psi_dd`.
-    fn integrate(&mut self, h: f64, psi_dd: f64) {
-        let p = *self.params();
-        let dt = h / SUBSTEPS as f64;
-        let f = |c: Contact, y: &State| {
-            let (a, tau) = dynamics::accel_for_relative(&p, c, y, psi_dd);
-            dynamics::derivative(y, &a, tau)
+    /// Moves the bodies to `t` with `psi''` = `psi_dd` (the model's clock
+    /// follows the plant's count of steps, not a sum of them).
+    fn integrate(&mut self, t: f64, psi_dd: f64) -> Result<(), PlantError> {
+        let inputs = Inputs {
+            psi_ddot: psi_dd,
+            ..Inputs::default()
         };
-        for _ in 0..SUBSTEPS {
-            let c = self.contact;
-            let y = self.y;
-            let k1 = f(c, &y);
-            let k2 = f(c, &(y + k1 * (0.5 * dt)));
-            let k3 = f(c, &(y + k2 * (0.5 * dt)));
-            let k4 = f(c, &(y + k3 * dt));
-            self.y = y + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
-            match self.contact {
-                Contact::Rolling => {
-                    // The constraint holds the hoop on the ground.
-                    self.y[ix::X] = p.r * self.y[ix::PHI];
-                    self.y[ix::X_D] = p.r * self.y[ix::PHI_D];
-                    self.y[ix::Y] = 0.0;
-                    self.y[ix::Y_D] = 0.0;
-                    let (a, _) =
-                        dynamics::accel_for_relative(&p, Contact::Rolling, &self.y, psi_dd);
-                    let (_, vyc) = dynamics::com_velocity(&p, &self.y);
-                    if a.lambda_2 <= 0.0 && vyc >= 0.0 {
-                        self.contact = Contact::Flight;
-                        self.risen = false;
-                        self.jumps += 1;
-                    }
-                }
-                Contact::Flight => {
-                    // As in the simulation: the no-slip flight can start
-                    // with a sub-micrometre dip, so the landing counts once
-                    // the hoop has been up (or if it sinks past 1e-3 R).
-                    self.risen |= self.y[ix::Y] > 0.0;
-                    let down = self.y[ix::Y] < 0.0 && self.y[ix::Y_D] < 0.0;
-                    if (self.risen && down) || self.y[ix::Y] < -1e-3 * p.r {
-                        self.y[ix::Y] = 0.0;
-                        self.terminated = true;
-                        return;
-                    }
-                }
-            }
+        self.model.set_inputs(inputs)?;
+        let a = self.model.advance(t - self.model.time())?;
+        if !a.complete {
+            return Err(PlantError::Hardware(format!(
+                "the body model ran out of steps at t = {} s (max_steps)",
+                a.time
+            )));
         }
-        self.tau_model = dynamics::accel_for_relative(&p, self.contact, &self.y, psi_dd).1;
+        self.terminated = a.terminated;
+        Ok(())
     }
 
     fn hw(e: HilError) -> PlantError {
@@ -264,6 +245,8 @@ impl Plant for HilPlant {
                 0.0,
                 self.inputs.tau_cmd.clamp(-p.tau_max, p.tau_max) / p.k_t,
             ),
+            // Refused in `with_options`: the driver runs velocity or current.
+            ControlMode::Relative => (0.0, 0.0),
         };
         self.psi_dot_target = if self.cfg.control == ControlMode::Proportional {
             psi_dot_ref
@@ -292,8 +275,12 @@ impl Plant for HilPlant {
             return Err(Self::hw(self.driver.abort(e)));
         }
         let m = self.driver.measure().map_err(Self::hw)?;
-        let psi_dd = (m.psi_dot - dynamics::psi_dot(&self.y)) / h;
-        self.integrate(h, psi_dd);
+        let psi_dd = (m.psi_dot - self.model.outputs().psi_dot) / h;
+        if let Err(e) = self.integrate(next.time(), psi_dd) {
+            // The bodies cannot go on: neither may the motor.
+            self.driver.close();
+            return Err(e);
+        }
         self.meas = m;
         self.clock = next;
         self.stats.record(
@@ -314,15 +301,9 @@ impl Plant for HilPlant {
 
     fn outputs(&self) -> Outputs {
         let p = self.params();
-        let mut o = Outputs::compute(
-            p,
-            self.clock.time(),
-            &self.y,
-            self.contact,
-            self.jumps,
-            self.tau_model,
-            self.psi_dot_target,
-        );
+        let mut o = self.model.outputs();
+        o.time = self.clock.time();
+        o.psi_dot_target = self.psi_dot_target;
         // The motor's outputs are what the driver measured.
         o.psi = self.meas.psi;
         o.psi_dot = self.meas.psi_dot;

@@ -46,11 +46,11 @@ fn hil_vertical_jump_at_1_khz_follows_the_simulation() {
     let hil_end = hil.time();
     drop(hil);
     let e = emu.finish();
-    while !sim.terminated() {
-        sim.advance(h).unwrap();
-    }
-    let sim_lift = sim
-        .events()
+    // The same simulation again from the start, for its events.
+    let sim_lift = Stepper::new(vertical_jump())
+        .unwrap()
+        .run_until(f64::INFINITY, h)
+        .unwrap()
         .iter()
         .find(|e| e.kind == wheelbot::sim::EventKind::Liftoff)
         .unwrap()

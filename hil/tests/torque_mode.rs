@@ -6,7 +6,7 @@ mod common;
 use common::{emulator, lenient, paper_options, serial};
 use wheelbot::control::{ControlMode, Profile, Reference};
 use wheelbot::physics::Params;
-use wheelbot::sim::{Config, EventKind, Inputs, Plant, Stepper};
+use wheelbot::sim::{Config, ContactModel, EventKind, Inputs, Plant, Stepper};
 use wheelbot_hil::driver::{ConnectOptions, Tinymovr};
 use wheelbot_hil::emulator::{Faults, IdleCause};
 use wheelbot_hil::plant::HilPlant;
@@ -26,6 +26,7 @@ fn the_paper_s_law_on_the_host_with_the_driver_in_current_mode_jumps_as_simulate
     let cfg = Config {
         reference: reference.clone(),
         control: ControlMode::Torque,
+        contact: ContactModel::Paper,
         ..Config::default()
     };
     let mut hil = HilPlant::with_options(driver, cfg, lenient()).unwrap();
@@ -65,14 +66,13 @@ fn the_paper_s_law_on_the_host_with_the_driver_in_current_mode_jumps_as_simulate
     // torque for a step, so lift-off comes within a few steps of it.
     let mut sim = Stepper::new(Config {
         reference,
+        contact: ContactModel::Paper,
         ..Config::default()
     })
     .unwrap();
-    while !sim.terminated() {
-        sim.advance(h).unwrap();
-    }
     let sim_lift = sim
-        .events()
+        .run_until(f64::INFINITY, h)
+        .unwrap()
         .iter()
         .find(|e| e.kind == EventKind::Liftoff)
         .unwrap()

@@ -1,9 +1,16 @@
-//! The paper's simulation figure as SVG: (a) centre-of-mass and hoop-centre
-//! paths, (b) x(t), (c) y(t), (d) psi_dot with its reference, (e) phi_dot,
-//! (f) tau and I_q, (g) lambda_2. Rolling is drawn dashed, flight solid, as
-//! in the paper.
+//! The run as SVG figures.
+//!
+//! - [`paper_figure`]: the panels of the paper's simulation figure, (a)
+//!   centre-of-mass and hoop-centre paths, (b) x(t), (c) y(t), (d) psi_dot
+//!   with its reference, (e) phi_dot, (f) tau and I_q, (g) lambda_2, over
+//!   the whole run. Rolling is drawn dashed, slipping dotted, flight solid
+//!   (the paper draws rolling dashed and flight solid); each flight is
+//!   shaded and numbered in the time panels.
+//! - [`jumps_figure`]: the same story zoomed on the flights (a 0.1 s
+//!   flight is a sliver on a run's whole time axis): heights and paths,
+//!   contact forces, the slip velocity, and the energy balance.
 
-use super::run::Row;
+use super::run::{Flight, Row};
 use crate::sim::{Outputs, Phase};
 use plotters::prelude::*;
 use std::path::Path;
@@ -15,82 +22,181 @@ struct Panel {
     x_label: &'static str,
     y_label: &'static str,
     series: Vec<(&'static str, Getter, Getter, RGBColor)>,
+    /// A time axis: shade the flights.
+    timed: bool,
 }
 
-pub fn paper_figure(rows: &[Row], r: f64, path: &Path) -> Result<(), String> {
+fn t(o: &Outputs) -> f64 {
+    o.time
+}
+
+fn panel(
+    title: &'static str,
+    y_label: &'static str,
+    series: Vec<(&'static str, Getter, RGBColor)>,
+) -> Panel {
+    Panel {
+        title,
+        x_label: "t (s)",
+        y_label,
+        series: series
+            .into_iter()
+            .map(|(n, g, c)| (n, t as Getter, g, c))
+            .collect(),
+        timed: true,
+    }
+}
+
+fn paths_panel(title: &'static str) -> Panel {
+    Panel {
+        title,
+        x_label: "x (m)",
+        y_label: "y (m)",
+        series: vec![
+            ("centre of mass", |o| o.x_com, |o| o.y_com, BLUE),
+            ("hoop centre", |o| o.x, |o| o.y, RED),
+        ],
+        timed: false,
+    }
+}
+
+pub fn paper_figure(rows: &[Row], flights: &[Flight], r: f64, path: &Path) -> Result<(), String> {
     let rows: Vec<&Outputs> = rows.iter().map(|r| &r.outputs).collect();
     if rows.len() < 2 {
         return Err("nothing to plot".into());
     }
-    let t: Getter = |o| o.time;
     let panels = [
-        Panel {
-            title: "(a) paths",
-            x_label: "x (m)",
-            y_label: "y (m)",
-            series: vec![
-                ("centre of mass", |o| o.x_com, |o| o.y_com, BLUE),
-                ("hoop centre", |o| o.x, |o| o.y, RED),
+        paths_panel("(a) paths"),
+        panel(
+            "(b) x(t)",
+            "x (m)",
+            vec![("x_com", |o| o.x_com, BLUE), ("x", |o| o.x, RED)],
+        ),
+        panel(
+            "(c) y(t)",
+            "y (m)",
+            vec![("y_com", |o| o.y_com, BLUE), ("y", |o| o.y, RED)],
+        ),
+        panel(
+            "(d) relative pendulum rate",
+            "psi_dot (rad/s)",
+            vec![
+                ("psi_dot_ref", |o| o.psi_dot_target, BLACK),
+                ("psi_dot", |o| o.psi_dot, BLUE),
             ],
-        },
-        Panel {
-            title: "(b) x(t)",
-            x_label: "t (s)",
-            y_label: "x (m)",
-            series: vec![("x_com", t, |o| o.x_com, BLUE), ("x", t, |o| o.x, RED)],
-        },
-        Panel {
-            title: "(c) y(t)",
-            x_label: "t (s)",
-            y_label: "y (m)",
-            series: vec![("y_com", t, |o| o.y_com, BLUE), ("y", t, |o| o.y, RED)],
-        },
-        Panel {
-            title: "(d) relative pendulum rate",
-            x_label: "t (s)",
-            y_label: "psi_dot (rad/s)",
-            series: vec![
-                ("psi_dot_ref", t, |o| o.psi_dot_target, BLACK),
-                ("psi_dot", t, |o| o.psi_dot, BLUE),
-            ],
-        },
-        Panel {
-            title: "(e) wheel rate",
-            x_label: "t (s)",
-            y_label: "phi_dot (rad/s)",
-            series: vec![("phi_dot", t, |o| o.phi_dot, BLUE)],
-        },
-        Panel {
-            title: "(f) motor torque",
-            x_label: "t (s)",
-            y_label: "tau (N m)",
-            series: vec![("tau", t, |o| o.tau, BLUE)],
-        },
-        Panel {
-            title: "(g) normal reaction",
-            x_label: "t (s)",
-            y_label: "lambda_2 (N)",
-            series: vec![("lambda_2", t, |o| o.lambda_2, BLUE)],
-        },
+        ),
+        panel(
+            "(e) wheel rate",
+            "phi_dot (rad/s)",
+            vec![("phi_dot", |o| o.phi_dot, BLUE)],
+        ),
+        panel(
+            "(f) motor torque",
+            "tau (N m)",
+            vec![("tau", |o| o.tau, BLUE)],
+        ),
+        panel(
+            "(g) normal reaction",
+            "lambda_2 (N)",
+            vec![("lambda_2", |o| o.lambda_2, BLUE)],
+        ),
+        panel(
+            "(f') motor current",
+            "I_q (A)",
+            vec![("I_q", |o| o.i_q, RED)],
+        ),
     ];
+    let title = format!(
+        "wheelbot: hoop radius {r} m; dashed = rolling, dotted = slipping, solid = flight; {} flight(s) shaded",
+        flights.len()
+    );
+    draw(&rows, flights, &panels, (4, 2), &title, None, path)
+}
 
-    let root = SVGBackend::new(path, (1200, 1500)).into_drawing_area();
+/// The flights up close: from just before the first lift-off to the end.
+pub fn jumps_figure(rows: &[Row], flights: &[Flight], r: f64, path: &Path) -> Result<(), String> {
+    let rows: Vec<&Outputs> = rows.iter().map(|r| &r.outputs).collect();
+    let Some(first) = flights.first() else {
+        return Err("no flight to plot".into());
+    };
+    let t_end = rows.last().map_or(first.liftoff_time, |o| o.time);
+    let t0 = (first.liftoff_time - 0.05 * (t_end - first.liftoff_time).max(0.2)).max(0.0);
+    let panels = [
+        paths_panel("(a) paths in the jumps"),
+        panel(
+            "(b) heights",
+            "y (m)",
+            vec![("y_com", |o| o.y_com, BLUE), ("y", |o| o.y, RED)],
+        ),
+        panel(
+            "(c) relative pendulum rate",
+            "psi_dot (rad/s)",
+            vec![
+                ("psi_dot_ref", |o| o.psi_dot_target, BLACK),
+                ("psi_dot", |o| o.psi_dot, BLUE),
+            ],
+        ),
+        panel(
+            "(d) contact forces",
+            "N",
+            vec![
+                ("lambda_2 (normal)", |o| o.lambda_2, BLUE),
+                ("lambda_1 (friction, paper's sign)", |o| o.lambda_1, RED),
+            ],
+        ),
+        panel(
+            "(e) contact-point slip velocity",
+            "v_slip (m/s)",
+            vec![("v_slip", |o| o.v_slip, BLUE)],
+        ),
+        panel(
+            "(f) energy balance",
+            "J",
+            vec![
+                ("energy", |o| o.energy, BLUE),
+                ("motor_work", |o| o.motor_work, BLACK),
+                ("friction_loss", |o| o.friction_loss, RED),
+                ("impact_loss", |o| o.impact_loss, MAGENTA),
+            ],
+        ),
+    ];
+    let title = format!(
+        "wheelbot jumps: {} flight(s), highest apex {:.3} body lengths (2R = {:.3} m)",
+        flights.len(),
+        flights
+            .iter()
+            .map(|f| f.apex_body_lengths)
+            .fold(f64::NEG_INFINITY, f64::max),
+        2.0 * r
+    );
+    draw(&rows, flights, &panels, (3, 2), &title, Some(t0), path)
+}
+
+fn draw(
+    rows: &[&Outputs],
+    flights: &[Flight],
+    panels: &[Panel],
+    grid: (usize, usize),
+    title: &str,
+    from: Option<f64>,
+    path: &Path,
+) -> Result<(), String> {
+    let shown: Vec<&Outputs> = match from {
+        Some(t0) => rows.iter().copied().filter(|o| o.time >= t0).collect(),
+        None => rows.to_vec(),
+    };
+    if shown.len() < 2 {
+        return Err("nothing to plot".into());
+    }
+    let height = 375 * grid.0 as u32;
+    let root = SVGBackend::new(path, (1200, height)).into_drawing_area();
     let e = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
     root.fill(&WHITE).map_err(|x| e(&x))?;
-    let title = format!("wheelbot: hoop radius {r} m; dashed = rolling, solid = flight");
-    let root = root.titled(&title, ("sans-serif", 22)).map_err(|x| e(&x))?;
-    let cells = root.split_evenly((4, 2));
-    for (panel, area) in panels.iter().zip(cells.iter()) {
-        draw_panel(panel, &rows, area).map_err(|x| e(&x))?;
+    let root = root.titled(title, ("sans-serif", 20)).map_err(|x| e(&x))?;
+    let cells = root.split_evenly(grid);
+    for (p, area) in panels.iter().zip(cells.iter()) {
+        draw_panel(p, &shown, flights, area).map_err(|x| e(&x))?;
     }
-    // Panel (f)'s second quantity: I_q on its own axis in the spare cell.
-    let iq = Panel {
-        title: "(f') motor current",
-        x_label: "t (s)",
-        y_label: "I_q (A)",
-        series: vec![("I_q", t, |o| o.i_q, RED)],
-    };
-    draw_panel(&iq, &rows, &cells[7]).map_err(|x| e(&x))?;
     root.present().map_err(|x| e(&x))?;
     Ok(())
 }
@@ -106,6 +212,7 @@ fn bounds(v: impl Iterator<Item = f64>) -> (f64, f64) {
 fn draw_panel<DB: DrawingBackend>(
     p: &Panel,
     rows: &[&Outputs],
+    flights: &[Flight],
     area: &DrawingArea<DB, plotters::coord::Shift>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let (x0, x1) = bounds(
@@ -130,8 +237,28 @@ fn draw_panel<DB: DrawingBackend>(
         .y_desc(p.y_label)
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
+    if p.timed {
+        // Each flight shaded, numbered at its top.
+        for (i, f) in flights.iter().enumerate() {
+            let a = f.liftoff_time.max(x0);
+            let b = f.landing_time.unwrap_or(x1).min(x1);
+            if b <= a {
+                continue;
+            }
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(a, y0), (b, y1)],
+                RGBColor(255, 200, 120).mix(0.35).filled(),
+            )))?;
+            chart.draw_series(std::iter::once(Text::new(
+                format!("{}", i + 1),
+                (a, y1 - 0.04 * (y1 - y0)),
+                ("sans-serif", 13),
+            )))?;
+        }
+    }
     for &(name, fx, fy, color) in &p.series {
-        // Split into runs of one phase: dashed while rolling, solid in flight.
+        // Split into runs of one phase: dashed while rolling, dotted while
+        // slipping, solid in flight.
         let mut start = 0;
         let mut labelled = false;
         while start < rows.len() {
@@ -146,10 +273,10 @@ fn draw_panel<DB: DrawingBackend>(
                 .map(|o| (fx(o), fy(o)))
                 .collect();
             let style = color.stroke_width(2);
-            let drawn = if phase == Phase::Flight {
-                chart.draw_series(LineSeries::new(pts, style))?
-            } else {
-                chart.draw_series(DashedLineSeries::new(pts, 6, 4, style))?
+            let drawn = match phase {
+                Phase::Flight => chart.draw_series(LineSeries::new(pts, style))?,
+                Phase::Rolling => chart.draw_series(DashedLineSeries::new(pts, 6, 4, style))?,
+                Phase::Slipping => chart.draw_series(DashedLineSeries::new(pts, 2, 3, style))?,
             };
             if !labelled {
                 drawn.label(name).legend(move |(x, y)| {

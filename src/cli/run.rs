@@ -11,6 +11,23 @@ pub struct Row {
     pub event: Option<EventKind>,
 }
 
+/// One flight: from a lift-off (or a bounce) to the next landing.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Flight {
+    pub liftoff_time: f64,
+    /// `null` if the run ended in the air.
+    pub landing_time: Option<f64>,
+    /// Highest hoop-centre height in the flight (m).
+    pub apex_y: f64,
+    /// `apex_y / (2 R)`.
+    pub apex_body_lengths: f64,
+    /// Hoop-centre x at landing minus at lift-off (m); `null` in the air.
+    pub distance: Option<f64>,
+    pub distance_body_lengths: Option<f64>,
+    /// The flight began with a rebound (an impact that left the ground).
+    pub bounce: bool,
+}
+
 /// The figures of merit of a run (see `INTERFACE.md`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
@@ -24,12 +41,26 @@ pub struct Summary {
     pub apex_y: Option<f64>,
     /// `apex_y / (2 R)`.
     pub apex_body_lengths: Option<f64>,
-    /// Number of lift-offs.
+    /// Number of lift-offs (bounces included).
     pub jumps: u32,
-    /// Time the run ended (s): the first landing, or the requested end.
+    /// Number of landings.
+    pub landings: u32,
+    /// Every flight, in order.
+    pub flights: Vec<Flight>,
+    /// The highest apex of all flights, in body lengths (`null` if none).
+    pub max_apex_body_lengths: Option<f64>,
+    /// Time the run ended (s): the first landing (paper's model), or the
+    /// requested end.
     pub end_time: f64,
     /// The run ended at the first landing (the paper's scope).
     pub terminated: bool,
+    /// The energy terms at the end (J): `energy − motor_work +
+    /// friction_loss + impact_loss` stays at its start value; its largest
+    /// deviation over the rows is `energy_balance_error`.
+    pub motor_work: f64,
+    pub friction_loss: f64,
+    pub impact_loss: f64,
+    pub energy_balance_error: f64,
     /// Deepest the hoop centre dipped below the ground in flight (m): the
     /// no-slip model's flight can begin pulled down (see the README).
     pub max_penetration: f64,
@@ -45,8 +76,9 @@ pub struct Run {
     pub summary: Summary,
 }
 
-/// Runs from `t = 0` to `t_end` (or the first landing), reporting every
-/// `dt` and at each event. Grid times are `k · dt` (no accumulated drift).
+/// Runs from `t = 0` to `t_end` (or, in the paper's model, the first
+/// landing), reporting every `dt` and at each event. Grid times are `k · dt`
+/// (no accumulated drift).
 pub fn run(cfg: Config, dt: f64, t_end: f64) -> Result<Run, RunError> {
     if !(dt.is_finite() && dt > 0.0) {
         return Err(RunError::Setup(format!(
@@ -91,28 +123,80 @@ pub fn run(cfg: Config, dt: f64, t_end: f64) -> Result<Run, RunError> {
     Ok(Run { rows, summary })
 }
 
-fn summarize(st: &Stepper, rows: &[Row]) -> Summary {
-    let ev = |k: EventKind| rows.iter().find(|r| r.event == Some(k)).map(|r| r.outputs);
-    let lift = ev(EventKind::Liftoff);
-    let land = ev(EventKind::Landing);
-    let apex_y = lift.map(|l| {
-        let t0 = l.time;
-        let t1 = land.map_or(f64::INFINITY, |o| o.time);
-        rows.iter()
-            .filter(|r| r.outputs.time >= t0 && r.outputs.time <= t1)
+/// The flights of a run, from its event rows: each starts at a lift-off or
+/// bounce and ends at the next landing; its apex is the highest row in it
+/// (the located apex events are rows).
+pub fn flights(rows: &[Row], r: f64) -> Vec<Flight> {
+    let mut out = Vec::new();
+    let mut start: Option<(usize, bool)> = None;
+    let close = |from: usize, to: Option<usize>, bounce: bool| {
+        let lift = &rows[from].outputs;
+        let end = to.unwrap_or(rows.len() - 1);
+        let apex_y = rows[from..=end]
+            .iter()
             .map(|r| r.outputs.y)
-            .fold(f64::NEG_INFINITY, f64::max)
-    });
+            .fold(f64::NEG_INFINITY, f64::max);
+        let land = to.map(|i| rows[i].outputs);
+        let distance = land.map(|l| l.x - lift.x);
+        Flight {
+            liftoff_time: lift.time,
+            landing_time: land.map(|l| l.time),
+            apex_y,
+            apex_body_lengths: apex_y / (2.0 * r),
+            distance,
+            distance_body_lengths: distance.map(|d| d / (2.0 * r)),
+            bounce,
+        }
+    };
+    for (i, row) in rows.iter().enumerate() {
+        match row.event {
+            Some(k) if k.begins_flight() => start = Some((i, k == EventKind::Bounce)),
+            Some(EventKind::Landing) => {
+                if let Some((from, bounce)) = start.take() {
+                    out.push(close(from, Some(i), bounce));
+                }
+            }
+            _ => {}
+        }
+    }
+    if let Some((from, bounce)) = start {
+        out.push(close(from, None, bounce));
+    }
+    out
+}
+
+fn summarize(st: &Stepper, rows: &[Row]) -> Summary {
+    let r = st.params().r;
+    let ev = |k: EventKind| rows.iter().find(|r| r.event == Some(k)).map(|r| r.outputs);
+    let fl = flights(rows, r);
+    let first = fl.first();
+    let land = ev(EventKind::Landing);
     let stats = st.stats();
+    let end = st.outputs();
+    let e0 = rows[0].outputs.energy_balance();
+    let balance_error = rows
+        .iter()
+        .map(|r| (r.outputs.energy_balance() - e0).abs())
+        .fold(0.0, f64::max);
     Summary {
-        liftoff_time: lift.map(|o| o.time),
+        liftoff_time: first.map(|f| f.liftoff_time),
         landing_time: land.map(|o| o.time),
         landing_x: land.map(|o| o.x),
-        apex_y,
-        apex_body_lengths: apex_y.map(|y| y / (2.0 * st.params().r)),
-        jumps: st.outputs().jumps,
+        apex_y: first.map(|f| f.apex_y),
+        apex_body_lengths: first.map(|f| f.apex_body_lengths),
+        jumps: end.jumps,
+        landings: end.landings,
+        max_apex_body_lengths: fl
+            .iter()
+            .map(|f| f.apex_body_lengths)
+            .fold(None, |m: Option<f64>, a| Some(m.map_or(a, |m| m.max(a)))),
+        flights: fl,
         end_time: st.time(),
         terminated: st.terminated(),
+        motor_work: end.motor_work,
+        friction_loss: end.friction_loss,
+        impact_loss: end.impact_loss,
+        energy_balance_error: balance_error,
         max_penetration: st.max_penetration(),
         steps_accepted: stats.accepted,
         steps_rejected: stats.rejected,
@@ -137,14 +221,14 @@ impl std::fmt::Display for RunError {
 
 impl std::error::Error for RunError {}
 
-/// CSV header: `time`, the real outputs, `phase`, `jumps`, `event`.
+/// CSV header: `time`, the real outputs, `phase`, `jumps`, `landings`, `event`.
 pub fn csv_header() -> String {
     let mut h = String::from("time");
     for n in Outputs::REAL_NAMES {
         h.push(',');
         h.push_str(n);
     }
-    h.push_str(",phase,jumps,event");
+    h.push_str(",phase,jumps,landings,event");
     h
 }
 
@@ -157,12 +241,7 @@ pub fn csv_line(r: &Row) -> String {
     for v in o.reals() {
         write!(s, ",{v}").unwrap();
     }
-    let ev = match r.event {
-        None => "",
-        Some(EventKind::Liftoff) => "liftoff",
-        Some(EventKind::Apex) => "apex",
-        Some(EventKind::Landing) => "landing",
-    };
-    write!(s, ",{},{},{}", o.phase as i32, o.jumps, ev).unwrap();
+    let ev = r.event.map_or("", |e| e.name());
+    write!(s, ",{},{},{},{}", o.phase as i32, o.jumps, o.landings, ev).unwrap();
     s
 }

@@ -3,7 +3,7 @@
 use super::{plot, run};
 use crate::control::{ControlMode, Profile, Reference, Table};
 use crate::physics::Params;
-use crate::sim::Config;
+use crate::sim::{Config, ContactModel};
 use clap::{Args, ValueEnum};
 use std::io::Write;
 use std::path::PathBuf;
@@ -30,13 +30,18 @@ pub struct SimulateArgs {
     /// linear between rows; a repeated time makes a step.
     #[arg(long, value_name = "FILE")]
     pub reference_file: Option<PathBuf>,
-    /// Set a parameter (m_o, m_p, R, l_p, I_o, g, k_p, tau_max, K_t, rtol). Repeatable.
+    /// Set a parameter: m_o, m_p, R, l_p, I_o, g, k_p, tau_max, K_t, mu,
+    /// e_n, v_bounce, rtol, h_max, max_steps, or an Integer one:
+    /// contact_model (0 the paper's, 1 slip and impacts), control_mode (0
+    /// torque from tau_cmd = 0, 1 proportional), reference (1 vertical, 2
+    /// horizontal jump). Repeatable.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
     /// CSV of every output at the output interval, plus exact event rows.
     #[arg(long, default_value = "run.csv")]
     pub out: PathBuf,
-    /// SVG plot with the panels of the paper's simulation figure.
+    /// SVG plot with the panels of the paper's simulation figure, and next
+    /// to it `<name>_jumps.svg`, zoomed on the flights.
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Summary JSON; `-` for standard output.
@@ -45,30 +50,86 @@ pub struct SimulateArgs {
     /// Output interval (s).
     #[arg(long, default_value_t = 1e-3)]
     pub dt: f64,
-    /// End time (s) if the robot has not landed by then.
-    #[arg(long, default_value_t = 6.0)]
+    /// End time (s). The paper's model (contact_model = 0) ends earlier,
+    /// at the first landing.
+    #[arg(long, default_value_t = 8.0)]
     pub t_end: f64,
 }
 
+/// The Integer settings `--set` accepts besides the Real parameters.
+const INTEGERS: [&str; 4] = ["contact_model", "control_mode", "reference", "max_steps"];
+
 /// Applies `NAME=VALUE` settings to a configuration; names the bad one.
-pub fn apply_sets(cfg: &mut Config, sets: &[String]) -> Result<(), String> {
+/// `reference` is refused when `table_given` (a reference file decides).
+pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Result<(), String> {
     for s in sets {
         let (name, value) = s
             .split_once('=')
             .ok_or_else(|| format!("--set `{s}`: expected NAME=VALUE"))?;
         let (name, value) = (name.trim(), value.trim());
+        if INTEGERS.contains(&name) {
+            let i: i64 = value
+                .parse()
+                .map_err(|_| format!("--set {name}: `{value}` is not an integer"))?;
+            let choice = |ok: bool, what: &str| {
+                if ok {
+                    Ok(())
+                } else {
+                    Err(format!("--set {name}: {what}, got {i}"))
+                }
+            };
+            match name {
+                "contact_model" => {
+                    cfg.contact = ContactModel::from_code(i as i32)
+                        .filter(|_| i32::try_from(i).is_ok())
+                        .ok_or_else(|| {
+                            format!(
+                                "--set {name}: 0 (the paper's) or 1 (slip and impacts), got {i}"
+                            )
+                        })?;
+                }
+                "control_mode" => {
+                    choice(i == 0 || i == 1, "0 (torque) or 1 (proportional)")?;
+                    cfg.control = if i == 0 {
+                        ControlMode::Torque
+                    } else {
+                        ControlMode::Proportional
+                    };
+                }
+                "reference" => {
+                    if table_given {
+                        return Err("--set reference: a --reference-file is given".into());
+                    }
+                    choice(i == 1 || i == 2, "1 (vertical jump) or 2 (horizontal jump)")?;
+                    cfg.reference = Reference::Profile(if i == 1 {
+                        Profile::VerticalJump
+                    } else {
+                        Profile::HorizontalJump
+                    });
+                }
+                _ => {
+                    cfg.max_steps = u64::try_from(i)
+                        .map_err(|_| format!("--set {name}: must be positive, got {i}"))?;
+                }
+            }
+            continue;
+        }
         let v: f64 = value
             .parse()
             .map_err(|_| format!("--set {name}: `{value}` is not a number"))?;
-        if name == "rtol" {
-            cfg.rtol = v;
-        } else if Params::NAMES.contains(&name) {
-            cfg.params.set(name, v).map_err(|e| e.to_string())?;
-        } else {
-            return Err(format!(
-                "--set: unknown parameter `{name}`; known: {}, rtol",
-                Params::NAMES.join(", ")
-            ));
+        match name {
+            "rtol" => cfg.rtol = v,
+            "h_max" => cfg.h_max = v,
+            _ if Params::NAMES.contains(&name) => {
+                cfg.params.set(name, v).map_err(|e| e.to_string())?
+            }
+            _ => {
+                return Err(format!(
+                    "--set: unknown parameter `{name}`; known: {}, rtol, h_max, {}",
+                    Params::NAMES.join(", "),
+                    INTEGERS.join(", ")
+                ))
+            }
         }
     }
     cfg.validate().map_err(|e| e.to_string())
@@ -93,7 +154,7 @@ pub fn config_from(args: &SimulateArgs) -> Result<Config, String> {
         control: ControlMode::Proportional,
         ..Config::default()
     };
-    apply_sets(&mut cfg, &args.set)?;
+    apply_sets(&mut cfg, &args.set, args.reference_file.is_some())?;
     Ok(cfg)
 }
 
@@ -115,7 +176,10 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
 
     if let Some(p) = &args.plot {
         create_parent(p)?;
-        plot::paper_figure(&result.rows, r, p)?;
+        plot::paper_figure(&result.rows, &result.summary.flights, r, p)?;
+        if !result.summary.flights.is_empty() {
+            plot::jumps_figure(&result.rows, &result.summary.flights, r, &jumps_path(p))?;
+        }
     }
     let json = serde_json::to_string_pretty(&result.summary).expect("summary serializes");
     match args.summary_json.as_deref() {
@@ -129,8 +193,9 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
     }
     let s = &result.summary;
     let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.6}"));
+    let mut err = std::io::stderr();
     let _ = writeln!(
-        std::io::stderr(),
+        err,
         "lift-off {} s, landing {} s at x = {} m, apex {} m ({} body lengths), end {:.6} s",
         fmt(s.liftoff_time),
         fmt(s.landing_time),
@@ -139,7 +204,46 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
         fmt(s.apex_body_lengths),
         s.end_time
     );
+    if s.flights.len() > 1 || cfg_is_full(&result) {
+        let _ = writeln!(err, "{}", flights_table(&s.flights));
+    }
     Ok(())
+}
+
+fn cfg_is_full(r: &run::Run) -> bool {
+    !r.summary.terminated
+}
+
+/// `run.svg` -> `run_jumps.svg`.
+pub fn jumps_path(p: &std::path::Path) -> PathBuf {
+    let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("run");
+    p.with_file_name(format!("{stem}_jumps.svg"))
+}
+
+/// The flights as a text table (body lengths are the hoop's diameter).
+pub fn flights_table(flights: &[run::Flight]) -> String {
+    use std::fmt::Write as _;
+    let mut t = String::from(
+        "flight  lift-off (s)  landing (s)  apex (m)  apex (BL)  distance (m)  distance (BL)  bounce",
+    );
+    for (i, f) in flights.iter().enumerate() {
+        let opt = |v: Option<f64>, w: usize, p: usize| {
+            v.map_or(format!("{:>w$}", "-"), |v| format!("{v:>w$.p$}"))
+        };
+        let _ = write!(
+            t,
+            "\n{:>6}  {:>12.6}  {}  {:>8.4}  {:>9.3}  {}  {}  {}",
+            i + 1,
+            f.liftoff_time,
+            opt(f.landing_time, 11, 6),
+            f.apex_y,
+            f.apex_body_lengths,
+            opt(f.distance, 12, 4),
+            opt(f.distance_body_lengths, 13, 3),
+            if f.bounce { "yes" } else { "no" }
+        );
+    }
+    t
 }
 
 fn create_parent(p: &std::path::Path) -> Result<(), String> {

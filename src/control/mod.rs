@@ -11,6 +11,11 @@ pub enum ControlMode {
     Torque,
     /// The paper's controller: `tau = clamp(k_p (psi_dot_ref − psi_dot))`.
     Proportional,
+    /// The relative motion is prescribed: `psi'' = psi_ddot` (an input), and
+    /// the torque is whatever gives it. Hardware in the loop drives the
+    /// bodies this way with the motor's measured motion (no torque limit:
+    /// the real motor had its own).
+    Relative,
 }
 
 /// Which side of the torque limit the controller is on. Part of the hybrid

@@ -99,8 +99,13 @@ pub struct Step<const N: usize> {
     pub dense: Dense<N>,
 }
 
-/// One Dormand–Prince step from `(t0, y0)` with `f0 = f(t0, y0)`.
+/// One Dormand–Prince step from `(t0, y0)` with `f0 = f(t0, y0)`. The
+/// error norm is the RMS over `n_err` components: components beyond those
+/// that a model uses stay zero and add nothing to the sum, so dividing by
+/// the number in use gives a model with fewer the same step sizes as if
+/// the vector were its own length.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub fn step<const N: usize, F: Rhs<N>>(
     f: &F,
     t0: f64,
@@ -109,6 +114,7 @@ pub fn step<const N: usize, F: Rhs<N>>(
     h: f64,
     rtol: f64,
     atol: f64,
+    n_err: usize,
 ) -> Step<N> {
     let k1 = *f0;
     let k2 = f.eval(t0 + C2 * h, &(y0 + k1 * (h * A21)));
@@ -132,7 +138,7 @@ pub fn step<const N: usize, F: Rhs<N>>(
         let q = e[i] / sk;
         sum += q * q;
     }
-    let err = (sum / N as f64).sqrt();
+    let err = (sum / n_err as f64).sqrt();
     let dy = y1 - y0;
     let bspl = k1 * h - dy;
     let dense = Dense {
@@ -166,7 +172,9 @@ pub fn next_factor(err: f64, rejected: bool) -> f64 {
     fac.clamp(0.2, if rejected { 1.0 } else { 5.0 })
 }
 
-/// A starting step size (Hairer, Nørsett & Wanner, II.4), bounded by `hmax`.
+/// A starting step size (Hairer, Nørsett & Wanner, II.4), bounded by `hmax`;
+/// norms over `n_err` components as in [`step`].
+#[allow(clippy::too_many_arguments)]
 pub fn initial_step<const N: usize, F: Rhs<N>>(
     f: &F,
     t0: f64,
@@ -175,6 +183,7 @@ pub fn initial_step<const N: usize, F: Rhs<N>>(
     rtol: f64,
     atol: f64,
     hmax: f64,
+    n_err: usize,
 ) -> f64 {
     let norm = |v: &SVector<f64, N>| {
         let mut s = 0.0;
@@ -182,7 +191,7 @@ pub fn initial_step<const N: usize, F: Rhs<N>>(
             let q = v[i] / (atol + rtol * y0[i].abs());
             s += q * q;
         }
-        (s / N as f64).sqrt()
+        (s / n_err as f64).sqrt()
     };
     let d0 = norm(y0);
     let d1 = norm(f0);
@@ -222,7 +231,7 @@ mod tests {
         let y0 = Vector2::new(1.0, 0.0);
         let f0 = osc(0.0, &y0);
         let errs = |h: f64| {
-            let s = step(&osc, 0.0, &y0, &f0, h, 1e-6, 1e-6);
+            let s = step(&osc, 0.0, &y0, &f0, h, 1e-6, 1e-6, 2);
             let exact = |t: f64| Vector2::new(1.0 / (1.0 + t), (1.0 + t).ln());
             let e_end = (s.y1 - exact(h)).norm();
             let tm = 0.37 * h;
@@ -236,7 +245,7 @@ mod tests {
         assert!(p_end > 5.5 && p_end < 6.5, "step order {p_end}");
         assert!(p_mid > 4.5 && p_mid < 5.5, "dense order {p_mid}");
         // The continuous extension reproduces the step's ends.
-        let s = step(&osc, 0.0, &y0, &f0, 0.1, 1e-6, 1e-6);
+        let s = step(&osc, 0.0, &y0, &f0, 0.1, 1e-6, 1e-6, 2);
         assert!((s.dense.eval(0.0) - y0).norm() < 1e-15);
         assert!((s.dense.eval(0.1) - s.y1).norm() < 1e-15);
     }

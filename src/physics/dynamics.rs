@@ -1,17 +1,23 @@
 //! Equations of motion of the hoop–pendulum system (paper, eqs. for the
 //! rolling and flight phases; restated in `MODEL.md`).
 //!
-//! The state is one vector for both phases so that a phase change is a change
+//! The state is one vector for every phase so that a phase change is a change
 //! of right-hand side, not of layout:
-//! `[phi, theta, x, y, phi', theta', x', y', W]`, where `W = ∫ tau psi' dt`
-//! is the motor work, integrated with the motion so that the energy balance
-//! `T + V - W = const` is a check on the integration itself.
+//! `[phi, theta, x, y, phi', theta', x', y', W, F]`, where `W = ∫ tau psi' dt`
+//! is the motor work and `F = ∫ mu lambda_2 |v_c| dt` the work friction
+//! dissipates while the wheel slips, integrated with the motion so that the
+//! energy balance `T + V - W + F + (impact losses) = const` is a check on
+//! the integration itself. (See `docs/contact-model.md` for the derivation
+//! of the slip and impact equations.)
 
 use super::params::Params;
 use nalgebra::SVector;
 
 /// Length of the state vector.
-pub const N: usize = 9;
+pub const N: usize = 10;
+/// Components of the paper's model (the error norm of the paper-only model
+/// runs over these, so that it gives the paper model's results unchanged).
+pub const N_PAPER: usize = 9;
 pub type State = SVector<f64, N>;
 
 /// Indices into [`State`].
@@ -25,6 +31,7 @@ pub mod ix {
     pub const X_D: usize = 6;
     pub const Y_D: usize = 7;
     pub const WORK: usize = 8;
+    pub const FRICTION: usize = 9;
 }
 
 /// Interface names of the state components, in [`ix`] order (for messages).
@@ -38,6 +45,7 @@ pub const STATE_NAMES: [&str; N] = [
     "x_dot",
     "y_dot",
     "motor_work",
+    "friction_loss",
 ];
 
 /// Which set of constraints is active.
@@ -45,8 +53,23 @@ pub const STATE_NAMES: [&str; N] = [
 pub enum Contact {
     /// Rolling without slip: `x = R phi`, `y = 0`.
     Rolling,
+    /// On the ground (`y = 0`), the contact point sliding: forward
+    /// (`v_c = x' − R phi' > 0`) or backward; Coulomb friction `mu lambda_2`
+    /// opposes it.
+    Slipping { forward: bool },
     /// No contact.
     Flight,
+}
+
+impl Contact {
+    /// The slip direction `sign(v_c)` while slipping.
+    pub fn sigma(self) -> f64 {
+        match self {
+            Contact::Slipping { forward: true } => 1.0,
+            Contact::Slipping { forward: false } => -1.0,
+            _ => 0.0,
+        }
+    }
 }
 
 /// Generalised accelerations and constraint forces at one instant.
@@ -60,6 +83,9 @@ pub struct Accel {
     pub lambda_1: f64,
     /// Normal force, 0 in flight.
     pub lambda_2: f64,
+    /// Power friction dissipates (W, >= 0): `mu lambda_2 |v_c|` while
+    /// slipping, 0 otherwise.
+    pub friction_power: f64,
 }
 
 /// Accelerations in the rolling phase for motor torque `tau` (on the pendulum).
@@ -92,6 +118,7 @@ pub fn rolling(p: &Params, s: &State, tau: f64) -> Accel {
         y_dd: 0.0,
         lambda_1,
         lambda_2,
+        friction_power: 0.0,
     }
 }
 
@@ -115,13 +142,77 @@ pub fn flight(p: &Params, s: &State, tau: f64) -> Accel {
         y_dd: -p.g - mpl / m * (td * td * cos + theta_dd * sin),
         lambda_1: 0.0,
         lambda_2: 0.0,
+        friction_power: 0.0,
     }
+}
+
+/// Accelerations of the free robot with a force `(f_t, f_n)` (horizontal,
+/// vertical) on the hoop at its contact point: the flight equations plus
+/// `Jᵀ F`, `J = [[-R, 0, 1, 0], [0, 0, 0, 1]]`. In closed form (the
+/// pendulum–hoop block solved by its Schur complement, `docs/contact-model.md`):
+///
+/// `phi'' = (−tau − R f_t) / I_o`,
+/// `theta'' = tau m / (m_o m_p l_p²) + (cos θ f_t − sin θ f_n) / (m_o l_p)`,
+/// `m x'' = f_t − m_p l_p θ'² sin θ + m_p l_p cos θ theta''`,
+/// `m y'' = f_n − m g − m_p l_p θ'² cos θ − m_p l_p sin θ theta''`.
+#[inline]
+pub fn with_contact_force(p: &Params, s: &State, tau: f64, f_t: f64, f_n: f64) -> Accel {
+    let (sin, cos) = s[ix::THETA].sin_cos();
+    let td = s[ix::THETA_D];
+    let m = p.m();
+    let mpl = p.m_p * p.l_p;
+    let theta_dd =
+        tau * m / (p.m_o * p.m_p * p.l_p * p.l_p) + (cos * f_t - sin * f_n) / (p.m_o * p.l_p);
+    Accel {
+        phi_dd: (-tau - p.r * f_t) / p.i_o,
+        theta_dd,
+        x_dd: (f_t - mpl * td * td * sin + mpl * cos * theta_dd) / m,
+        y_dd: (f_n - m * p.g - mpl * td * td * cos - mpl * sin * theta_dd) / m,
+        lambda_1: -f_t,
+        lambda_2: f_n,
+        friction_power: 0.0,
+    }
+}
+
+/// The denominator of the normal force while slipping in direction
+/// `sigma`: `1 + (m_p/m_o)(sin²θ + mu sigma sinθ cosθ)`. At or below zero
+/// the rigid contact problem has no unique solution (Painlevé's paradox).
+#[inline]
+pub fn slip_denominator(p: &Params, s: &State, sigma: f64) -> f64 {
+    let (sin, cos) = s[ix::THETA].sin_cos();
+    1.0 + p.m_p / p.m_o * (sin * sin + p.mu * sigma * sin * cos)
+}
+
+/// Accelerations while slipping in direction `sigma = sign(v_c)`: on the
+/// ground (`y'' = 0`), friction `f_t = −mu sigma lambda_2`. Requiring
+/// `y'' = 0` in [`with_contact_force`] gives
+/// `lambda_2 = (m g + m_p l_p θ'² cos θ + sin θ tau m / (m_o l_p)) / slip_denominator`.
+#[inline]
+pub fn slipping(p: &Params, s: &State, tau: f64, sigma: f64) -> Accel {
+    let (sin, cos) = s[ix::THETA].sin_cos();
+    let td = s[ix::THETA_D];
+    let m = p.m();
+    let num = m * p.g + p.m_p * p.l_p * td * td * cos + sin * tau * m / (p.m_o * p.l_p);
+    let lambda_2 = num / slip_denominator(p, s, sigma);
+    let f_t = -p.mu * sigma * lambda_2;
+    let mut a = with_contact_force(p, s, tau, f_t, lambda_2);
+    a.y_dd = 0.0; // the constraint, exact (the closed form gives it to rounding)
+    a.friction_power = -f_t * contact_velocity(p, s);
+    a
+}
+
+/// Velocity of the hoop's contact point along the ground, `x' − R phi'`
+/// (zero while rolling).
+#[inline]
+pub fn contact_velocity(p: &Params, s: &State) -> f64 {
+    s[ix::X_D] - p.r * s[ix::PHI_D]
 }
 
 #[inline]
 pub fn accel(p: &Params, contact: Contact, s: &State, tau: f64) -> Accel {
     match contact {
         Contact::Rolling => rolling(p, s, tau),
+        Contact::Slipping { .. } => slipping(p, s, tau, contact.sigma()),
         Contact::Flight => flight(p, s, tau),
     }
 }
@@ -145,6 +236,7 @@ pub fn derivative(s: &State, a: &Accel, tau: f64) -> State {
         a.x_dd,
         a.y_dd,
         tau * psi_dot(s),
+        a.friction_power,
     ])
 }
 
@@ -286,7 +378,18 @@ mod relative_tests {
     #[test]
     fn prescribed_relative_motion_inverts_the_torque() {
         let p = Params::default();
-        let s = State::from([0.3, 1.1, 0.3 * p.r, 0.0, 2.0, -5.0, 2.0 * p.r, 0.0, 0.0]);
+        let s = State::from([
+            0.3,
+            1.1,
+            0.3 * p.r,
+            0.0,
+            2.0,
+            -5.0,
+            2.0 * p.r,
+            0.0,
+            0.0,
+            0.0,
+        ]);
         for contact in [Contact::Rolling, Contact::Flight] {
             for tau in [-0.3, 0.0, 0.2] {
                 let a = accel(&p, contact, &s, tau);

@@ -2,6 +2,7 @@
 //! Nothing here knows about FMI, Zenoh, CAN or files.
 
 pub mod dynamics;
+pub mod impact;
 pub mod params;
 
 pub use dynamics::{Accel, Contact, State};

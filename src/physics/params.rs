@@ -30,6 +30,15 @@ pub struct Params {
     /// Motor torque constant (N m/A), `I_q = tau / K_t`.
     #[serde(rename = "K_t")]
     pub k_t: f64,
+    /// Coulomb friction coefficient between hoop and floor (slip model).
+    pub mu: f64,
+    /// Normal coefficient of restitution at an impact (Stronge's,
+    /// energetic), in [0, 1].
+    pub e_n: f64,
+    /// A landing whose rebound leaves the ground slower than this (m/s)
+    /// ends in contact instead of another bounce: it ends a sequence of
+    /// shrinking bounces in finite time.
+    pub v_bounce: f64,
 }
 
 impl Default for Params {
@@ -48,6 +57,11 @@ impl Default for Params {
             k_p: 0.05,
             tau_max: 0.376,
             k_t: 60.0 / (2.0 * std::f64::consts::PI * 380.0),
+            // A 3D-printed (PLA) hoop on a hard floor: see the README,
+            // "Contact: slip and impacts", for where these come from.
+            mu: 0.4,
+            e_n: 0.5,
+            v_bounce: 0.01,
         }
     }
 }
@@ -76,8 +90,8 @@ fn err(field: &str, reason: impl Into<String>) -> ParamError {
 
 impl Params {
     /// Interface names of all physical parameters, in table order.
-    pub const NAMES: [&'static str; 9] = [
-        "m_o", "m_p", "R", "l_p", "I_o", "g", "k_p", "tau_max", "K_t",
+    pub const NAMES: [&'static str; 12] = [
+        "m_o", "m_p", "R", "l_p", "I_o", "g", "k_p", "tau_max", "K_t", "mu", "e_n", "v_bounce",
     ];
 
     /// Total mass `m = m_o + m_p`.
@@ -97,6 +111,9 @@ impl Params {
             "k_p" => self.k_p,
             "tau_max" => self.tau_max,
             "K_t" => self.k_t,
+            "mu" => self.mu,
+            "e_n" => self.e_n,
+            "v_bounce" => self.v_bounce,
             _ => return None,
         })
     }
@@ -115,6 +132,9 @@ impl Params {
             "k_p" => &mut self.k_p,
             "tau_max" => &mut self.tau_max,
             "K_t" => &mut self.k_t,
+            "mu" => &mut self.mu,
+            "e_n" => &mut self.e_n,
+            "v_bounce" => &mut self.v_bounce,
             _ => return Err(err(name, "unknown parameter")),
         };
         *slot = value;
@@ -178,8 +198,11 @@ pub const fn range(name: &'static str, min: f64, max: f64) -> Range {
 /// and keep every product in the equations well inside f64, so that a
 /// typo (`g = 1e50`) is refused instead of integrated. `m_p` may be tiny:
 /// the `m_p → 0` limit (a bare hoop) is a meaningful analytic check.
-/// `g = 0` (no gravity) and `k_p = 0` (motor idle) are meaningful.
-pub const RANGES: [Range; 9] = [
+/// `g = 0` (no gravity) and `k_p = 0` (motor idle) are meaningful, and so
+/// are a frictionless floor (`mu = 0`) and a plastic impact (`e_n = 0`);
+/// `e_n` above 1 would create energy. A bounce threshold of 0 would let
+/// shrinking bounces go on for ever.
+pub const RANGES: [Range; 12] = [
     range("m_o", 1e-6, 1e4),
     range("m_p", 1e-9, 1e4),
     range("R", 1e-3, 10.0),
@@ -189,6 +212,9 @@ pub const RANGES: [Range; 9] = [
     range("k_p", 0.0, 1e3),
     range("tau_max", 1e-9, 1e4),
     range("K_t", 1e-6, 1e2),
+    range("mu", 0.0, 10.0),
+    range("e_n", 0.0, 1.0),
+    range("v_bounce", 1e-6, 1.0),
 ];
 
 #[cfg(test)]

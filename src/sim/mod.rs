@@ -1,9 +1,15 @@
 //! Time stepping of the hybrid model for co-simulation.
 
+pub mod config;
+pub mod events;
+mod modes;
 pub mod outputs;
 pub mod plant;
 pub mod stepper;
 
-pub use outputs::{Outputs, Phase};
+pub use config::{Config, ContactModel, InitialState, Inputs};
+pub use events::{Advance, Event, EventKind, Stats, StepError};
+pub use modes::PAINLEVE_MARGIN;
+pub use outputs::{Counters, Outputs, Phase};
 pub use plant::{Measured, Plant, PlantError};
-pub use stepper::{Advance, Config, Event, EventKind, Inputs, Stats, StepError, Stepper};
+pub use stepper::Stepper;

@@ -14,9 +14,21 @@ impl From<Contact> for Phase {
     fn from(c: Contact) -> Phase {
         match c {
             Contact::Rolling => Phase::Rolling,
+            Contact::Slipping { .. } => Phase::Slipping,
             Contact::Flight => Phase::Flight,
         }
     }
+}
+
+/// The discrete part of the hybrid state that outputs report.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Counters {
+    /// Lift-offs so far (bounces included).
+    pub jumps: u32,
+    /// Landings (impacts) so far.
+    pub landings: u32,
+    /// Kinetic energy the impacts took (J, >= 0).
+    pub impact_loss: f64,
 }
 
 /// Every output of the interface at one instant (SI units).
@@ -42,11 +54,18 @@ pub struct Outputs {
     pub lambda_2: f64,
     pub phase: Phase,
     pub jumps: u32,
+    pub landings: u32,
     pub energy: f64,
     pub motor_work: f64,
     /// The `psi_dot` reference the controller tracked at this instant (from
     /// the input or the built-in profile; 0 in torque mode).
     pub psi_dot_target: f64,
+    /// Contact-point velocity `x_dot − R phi_dot` on the ground (0 in flight).
+    pub v_slip: f64,
+    /// Work friction dissipated while slipping (J, >= 0).
+    pub friction_loss: f64,
+    /// Kinetic energy the impacts took (J, >= 0).
+    pub impact_loss: f64,
 }
 
 impl Outputs {
@@ -55,7 +74,7 @@ impl Outputs {
         time: f64,
         s: &State,
         contact: Contact,
-        jumps: u32,
+        counters: Counters,
         tau: f64,
         psi_dot_target: f64,
     ) -> Outputs {
@@ -80,15 +99,23 @@ impl Outputs {
             lambda_1: a.lambda_1,
             lambda_2: a.lambda_2,
             phase: contact.into(),
-            jumps,
+            jumps: counters.jumps,
+            landings: counters.landings,
             energy: dynamics::energy(p, s),
             motor_work: s[ix::WORK],
             psi_dot_target,
+            v_slip: if contact == Contact::Flight {
+                0.0
+            } else {
+                dynamics::contact_velocity(p, s)
+            },
+            friction_loss: s[ix::FRICTION],
+            impact_loss: counters.impact_loss,
         }
     }
 
     /// Names of the real-valued outputs, in [`Outputs::reals`] order.
-    pub const REAL_NAMES: [&'static str; 19] = [
+    pub const REAL_NAMES: [&'static str; 22] = [
         "x",
         "y",
         "phi",
@@ -108,9 +135,12 @@ impl Outputs {
         "energy",
         "motor_work",
         "psi_dot_target",
+        "v_slip",
+        "friction_loss",
+        "impact_loss",
     ];
 
-    pub fn reals(&self) -> [f64; 19] {
+    pub fn reals(&self) -> [f64; 22] {
         [
             self.x,
             self.y,
@@ -131,6 +161,9 @@ impl Outputs {
             self.energy,
             self.motor_work,
             self.psi_dot_target,
+            self.v_slip,
+            self.friction_loss,
+            self.impact_loss,
         ]
     }
 
@@ -140,5 +173,11 @@ impl Outputs {
             .iter()
             .position(|n| *n == name)
             .map(|i| self.reals()[i])
+    }
+
+    /// The conserved total of the energy balance:
+    /// `energy − motor_work + friction_loss + impact_loss`.
+    pub fn energy_balance(&self) -> f64 {
+        self.energy - self.motor_work + self.friction_loss + self.impact_loss
     }
 }

@@ -1,6 +1,8 @@
-//! The hybrid stepper: rolling and flight, the controller's saturation modes,
-//! the reference's breakpoints and the contact events, advanced one
-//! communication interval at a time.
+//! The hybrid stepper: the contact modes (rolling, slipping, flight), the
+//! controller's saturation modes, the reference's breakpoints and the
+//! events between them, advanced one communication interval at a time.
+//! The modes, their switching functions and what happens at each switch
+//! are in `modes.rs`; this file is the integration around them.
 //!
 //! Integration runs ahead of the communication point: a step is never cut
 //! just because a communication point falls inside it; the outputs there
@@ -13,14 +15,15 @@
 //! (the step is redone to the event time, so the state there has the
 //! method's full order). All per-step state is fixed-size: no heap use.
 
-use super::outputs::Outputs;
+use super::config::{Config, ContactModel, InitialState, Inputs};
+use super::events::{Advance, Event, EventKind, Stats, StepError};
+use super::modes::{Mode, Switch};
+use super::outputs::{Counters, Outputs};
 use crate::control::{ControlMode, Reference, Saturation, Segment};
 use crate::integrator::{dopri5, roots};
-use crate::physics::dynamics::{self, ix, N};
-use crate::physics::params::{range, Range};
+use crate::physics::dynamics::{self, ix, N, N_PAPER};
 use crate::physics::{Contact, ParamError, Params, State};
 use serde::{Deserialize, Serialize};
-use std::fmt;
 
 /// Event times are located to this width (s).
 pub const EVENT_TOL: f64 = 1e-12;
@@ -34,216 +37,52 @@ pub const PENETRATION_LIMIT: f64 = 1e-3;
 /// change of the switching functions (besides the step's ends).
 const SAMPLES: usize = 4;
 
-/// Everything that defines a run; fixed once the stepper is built.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Config {
-    pub params: Params,
-    pub reference: Reference,
-    pub control: ControlMode,
-    /// Relative tolerance of the integrator; the absolute tolerance is
-    /// `rtol` in SI units of each state component.
-    pub rtol: f64,
-    /// Largest internal step (s). Bounds the step size where the dynamics
-    /// are quiet (at rest the error estimate is 0 and the step would grow
-    /// without end) and keeps the event search's samples close enough
-    /// together to see a sign change of a switching function.
-    pub h_max: f64,
-    /// Most integrator step attempts (accepted or rejected) in one
-    /// `advance`. When they run out, `advance` stops where it got to and
-    /// says so (`Advance::complete` is false) instead of looping: a whole
-    /// 8 s run of the vertical jump takes about a thousand.
-    pub max_steps: u64,
-}
-
-/// Range of `rtol`: below 1e-14 the steps would be lost in rounding; above
-/// 1e-2 events and energy are meaningless.
-pub const RTOL_RANGE: Range = range("rtol", 1e-14, 1e-2);
-/// Range of `h_max` (s).
-pub const H_MAX_RANGE: Range = range("h_max", 1e-6, 1.0);
-/// Range of `max_steps`: at the top, one `advance` may take about a
-/// minute, which is as long as a bounded call should be allowed to take.
-pub const MAX_STEPS_RANGE: (u64, u64) = (1, 100_000_000);
-
-impl Default for Config {
-    fn default() -> Self {
-        Config {
-            params: Params::default(),
-            reference: Reference::Input,
-            control: ControlMode::Proportional,
-            rtol: 1e-9,
-            h_max: 0.1,
-            max_steps: 1_000_000,
-        }
-    }
-}
-
-impl Config {
-    pub fn validate(&self) -> Result<(), ParamError> {
-        self.params.validate()?;
-        RTOL_RANGE.check(self.rtol)?;
-        H_MAX_RANGE.check(self.h_max)?;
-        let (lo, hi) = MAX_STEPS_RANGE;
-        if !(lo..=hi).contains(&self.max_steps) {
-            return Err(ParamError {
-                field: "max_steps".into(),
-                reason: format!("must be within [{lo}, {hi}], got {}", self.max_steps),
-            });
-        }
-        Ok(())
-    }
-}
-
-/// Inputs, held constant over a communication interval.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Inputs {
-    /// Reference for `psi_dot` (rad/s), used when the reference is `Input`.
-    pub psi_dot_ref: f64,
-    /// Torque set-point (N m), used in torque mode.
-    pub tau_cmd: f64,
-}
-
-/// A discrete event of the hybrid system.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum EventKind {
-    Liftoff,
-    Apex,
-    Landing,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Event {
-    pub kind: EventKind,
-    pub outputs: Outputs,
-}
-
-/// Why `advance` refused to run. Nothing was changed.
-#[derive(Debug, Clone, PartialEq)]
-pub enum StepError {
-    BadStepSize(f64),
-    /// `t + h` rounds to `t` (or overflows): the clock cannot move.
-    StepTooSmall {
-        h: f64,
-        t: f64,
-    },
-    BadInput(&'static str, f64),
-    Terminated(f64),
-    /// The integrator could not meet the tolerance (step size underflow).
-    StepSizeUnderflow(f64),
-    /// A state component or its derivative became NaN or infinite at `t`
-    /// and no smaller step avoided it: the model has left the range where
-    /// its equations mean anything.
-    NonFinite {
-        quantity: String,
-        t: f64,
-    },
-}
-
-impl fmt::Display for StepError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            StepError::BadStepSize(h) => {
-                write!(f, "communication step must be positive and finite, got {h}")
-            }
-            StepError::StepTooSmall { h, t } => write!(
-                f,
-                "communication step {h} s is too small to move the clock from t = {t} s"
-            ),
-            StepError::BadInput(n, v) => write!(f, "input `{n}` must be finite, got {v}"),
-            StepError::Terminated(t) => write!(f, "the run ended at the landing at t = {t} s"),
-            StepError::StepSizeUnderflow(t) => write!(f, "step size underflow at t = {t} s"),
-            StepError::NonFinite { quantity, t } => {
-                write!(f, "{quantity} became non-finite at t = {t} s")
-            }
-        }
-    }
-}
-
-impl std::error::Error for StepError {}
-
-/// What one `advance` did.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Advance {
-    /// The new communication time (the landing time if the run ended inside).
-    pub time: f64,
-    /// The run ended (first landing) at `time`.
-    pub terminated: bool,
-    /// The whole interval was covered. False when `Config::max_steps` ran
-    /// out: then `time` is the last point the integrator reached (a
-    /// consistent state, with outputs there), short of the target.
-    pub complete: bool,
-}
-
-/// Work counters, for benchmarks and logs.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Stats {
-    pub accepted: u64,
-    pub rejected: u64,
-    pub rhs_evals: u64,
-    pub events: u64,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-struct Mode {
-    contact: Contact,
-    sat: Saturation,
-}
-
 /// The integrator's point: time, state, mode and everything else that a
 /// rollback must restore.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-struct Point {
-    t: f64,
-    y: State,
+pub(super) struct Point {
+    pub t: f64,
+    pub y: State,
     /// `f(t, y)` in the current mode (first stage of the next step).
-    f: State,
-    mode: Mode,
-    jumps: u32,
+    pub f: State,
+    pub mode: Mode,
+    pub counters: Counters,
     /// Proposed size of the next step.
-    h: f64,
+    pub h: f64,
     /// Events recorded up to this point (length of `Stepper::events`).
-    n_events: usize,
-    ended: bool,
+    pub n_events: usize,
+    pub ended: bool,
     /// In flight: the hoop centre has been above the ground since lift-off.
-    risen: bool,
+    pub risen: bool,
     /// Deepest the hoop centre has been below the ground (m, >= 0).
-    max_penetration: f64,
+    pub max_penetration: f64,
     /// The switch whose event ended the previous step.
-    just: Option<Switch>,
+    pub just: Option<Switch>,
 }
 
 /// The last accepted step: the point it started from and its dense output.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-struct LastStep {
-    before: Point,
-    dense: dopri5::Dense<N>,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-enum Switch {
-    Liftoff,
-    Landing,
-    Apex,
-    SatUp,
-    SatLo,
-    SatExit,
+pub(super) struct LastStep {
+    pub before: Point,
+    pub dense: dopri5::Dense<N>,
 }
 
 /// The hybrid simulation of one robot.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Stepper {
-    cfg: Config,
+    pub(super) cfg: Config,
     inputs: Inputs,
     /// Inputs the integration ahead of `t_comm` was computed with.
-    held: Inputs,
+    pub(super) held: Inputs,
     t_comm: f64,
-    cur: Point,
+    pub(super) cur: Point,
     last: Option<LastStep>,
-    events: Vec<Event>,
+    pub(super) events: Vec<Event>,
     /// Events before this index were reported by an earlier `advance`.
     reported: usize,
     /// Range of `events` reported by the latest `advance`.
     new_events: (usize, usize),
-    stats: Stats,
+    pub(super) stats: Stats,
 }
 
 impl Stepper {
@@ -253,18 +92,76 @@ impl Stepper {
     }
 
     pub fn with_inputs(cfg: Config, inputs: Inputs) -> Result<Stepper, ParamError> {
+        Self::with_initial(cfg, inputs, InitialState::default())
+    }
+
+    /// A robot in the state `init` at `t = 0` (see [`InitialState`] for how
+    /// the contact follows from it). Refused: a state below the ground,
+    /// moving into it, or slipping in the paper's model (which has no slip).
+    pub fn with_initial(
+        cfg: Config,
+        inputs: Inputs,
+        init: InitialState,
+    ) -> Result<Stepper, ParamError> {
         cfg.validate()?;
+        let bad = |field: &str, reason: String| ParamError {
+            field: field.into(),
+            reason,
+        };
         for (n, v) in [
             ("psi_dot_ref", inputs.psi_dot_ref),
             ("tau_cmd", inputs.tau_cmd),
+            ("psi_ddot", inputs.psi_ddot),
         ] {
             if !v.is_finite() {
-                return Err(ParamError {
-                    field: n.into(),
-                    reason: format!("must be finite, got {v}"),
-                });
+                return Err(bad(n, format!("must be finite, got {v}")));
             }
         }
+        let mut y = State::zeros();
+        for (i, v) in [
+            init.phi,
+            init.theta,
+            init.x,
+            init.y,
+            init.phi_dot,
+            init.theta_dot,
+            init.x_dot,
+            init.y_dot,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if !v.is_finite() {
+                return Err(bad(
+                    dynamics::STATE_NAMES[i],
+                    format!("must be finite, got {v}"),
+                ));
+            }
+            y[i] = v;
+        }
+        if init.y < 0.0 || (init.y == 0.0 && init.y_dot < 0.0) {
+            return Err(bad(
+                "y",
+                "the hoop cannot start below the ground or moving into it".into(),
+            ));
+        }
+        let v_c = dynamics::contact_velocity(&cfg.params, &y);
+        let contact = if init.y > 0.0 || init.y_dot > 0.0 {
+            Contact::Flight
+        } else if v_c != 0.0 {
+            if cfg.contact == ContactModel::Paper {
+                return Err(bad(
+                    "x_dot",
+                    format!(
+                        "the paper's model rolls without slip: x_dot must be R phi_dot = {}",
+                        cfg.params.r * init.phi_dot
+                    ),
+                ));
+            }
+            Contact::Slipping { forward: v_c > 0.0 }
+        } else {
+            Contact::Rolling
+        };
         let mut s = Stepper {
             cfg,
             inputs,
@@ -272,17 +169,17 @@ impl Stepper {
             t_comm: 0.0,
             cur: Point {
                 t: 0.0,
-                y: State::zeros(),
+                y,
                 f: State::zeros(),
                 mode: Mode {
-                    contact: Contact::Rolling,
+                    contact,
                     sat: Saturation::Free,
                 },
-                jumps: 0,
+                counters: Counters::default(),
                 h: 0.0,
                 n_events: 0,
                 ended: false,
-                risen: false,
+                risen: init.y > 0.0,
                 max_penetration: 0.0,
                 just: None,
             },
@@ -292,7 +189,8 @@ impl Stepper {
             new_events: (0, 0),
             stats: Stats::default(),
         };
-        s.settle_mode();
+        s.settle_mode()
+            .map_err(|e| bad("initial state", e.to_string()))?;
         let (seg, t_bp) = s.segment(0.0);
         let sys = |t: f64, y: &State| s.rhs(s.cur.mode, seg, t, y);
         s.cur.h = dopri5::initial_step(
@@ -303,6 +201,7 @@ impl Stepper {
             s.cfg.rtol,
             s.cfg.rtol,
             t_bp.min(s.cfg.h_max),
+            s.n_err(),
         );
         s.commit_events();
         Ok(s)
@@ -333,11 +232,15 @@ impl Stepper {
         if !inputs.tau_cmd.is_finite() {
             return Err(StepError::BadInput("tau_cmd", inputs.tau_cmd));
         }
+        if !inputs.psi_ddot.is_finite() {
+            return Err(StepError::BadInput("psi_ddot", inputs.psi_ddot));
+        }
         self.inputs = inputs;
         Ok(())
     }
 
-    /// True once the run has ended at the first landing (at the current time).
+    /// True once the run has ended (the paper's model: at the first
+    /// landing) at the current time.
     pub fn terminated(&self) -> bool {
         self.cur.ended && self.cur.t <= self.t_comm
     }
@@ -351,14 +254,35 @@ impl Stepper {
         self.stats
     }
 
-    /// Events located up to the current communication time.
-    pub fn events(&self) -> &[Event] {
-        &self.events[..self.reported]
-    }
-
-    /// Events located by the latest `advance` (in time order).
+    /// Events located by the latest `advance` (in time order). Events are
+    /// kept only until the next `advance`, so that a run of any length
+    /// holds a bounded amount of memory (the full model never ends).
     pub fn new_events(&self) -> &[Event] {
         &self.events[self.new_events.0..self.new_events.1]
+    }
+
+    /// Advances in steps of `h` until `t_end` (the last step is shortened
+    /// to end there) or the end of the run, and returns every event located
+    /// on the way.
+    pub fn run_until(&mut self, t_end: f64, h: f64) -> Result<Vec<Event>, StepError> {
+        let mut events = Vec::new();
+        let t0 = self.t_comm;
+        let mut i = 0u64;
+        while !self.terminated() && self.t_comm < t_end {
+            i += 1;
+            // Time as t0 + i h, not a running sum, so that the grid has no
+            // drift; the last step lands on t_end exactly.
+            let next = (t0 + i as f64 * h).min(t_end);
+            if next <= self.t_comm {
+                continue;
+            }
+            let a = self.advance(next - self.t_comm)?;
+            events.extend_from_slice(self.new_events());
+            if !a.complete {
+                return Err(StepError::StepTooSmall { h, t: self.t_comm });
+            }
+        }
+        Ok(events)
     }
 
     /// Outputs at the current communication time.
@@ -372,14 +296,15 @@ impl Stepper {
             .expect("a step covers the communication point");
         let y = last.dense.eval(self.t_comm);
         let b = &last.before;
-        self.outputs_at(self.t_comm, &y, b.mode, b.jumps)
+        self.outputs_at(self.t_comm, &y, b.mode, b.counters)
     }
 
     /// Advances the communication time by `h`, holding the inputs. Events
-    /// inside are located and applied; at the first landing the run ends and
-    /// the returned time is the landing time. At most `Config::max_steps`
-    /// step attempts are made; if they run out first, the communication
-    /// time stops where the integrator got to (`Advance::complete` false).
+    /// inside are located and applied; in the paper's model the run ends at
+    /// the first landing and the returned time is the landing time. At most
+    /// `Config::max_steps` step attempts are made; if they run out first,
+    /// the communication time stops where the integrator got to
+    /// (`Advance::complete` false).
     pub fn advance(&mut self, h: f64) -> Result<Advance, StepError> {
         let target = self.t_comm + h;
         // A step so small that it does not move the clock is refused too:
@@ -393,6 +318,7 @@ impl Stepper {
         if self.terminated() {
             return Err(StepError::Terminated(self.t_comm));
         }
+        self.forget_reported_events();
         let saved = (
             self.cur,
             self.last,
@@ -445,6 +371,33 @@ impl Stepper {
         self.stats.accepted + self.stats.rejected
     }
 
+    /// The error norm runs over the components the model uses (the
+    /// paper's model does not have the friction loss).
+    #[inline]
+    pub(super) fn n_err(&self) -> usize {
+        match self.cfg.contact {
+            ContactModel::Paper => N_PAPER,
+            ContactModel::Full => N,
+        }
+    }
+
+    /// Drops the events earlier `advance` calls reported; only those
+    /// located ahead of the communication time stay (a step may overshoot
+    /// it), with the indices that point into the list moved with them.
+    fn forget_reported_events(&mut self) {
+        let n = self.reported;
+        if n == 0 {
+            return;
+        }
+        self.events.drain(..n);
+        self.cur.n_events -= n.min(self.cur.n_events);
+        if let Some(l) = self.last.as_mut() {
+            l.before.n_events -= n.min(l.before.n_events);
+        }
+        self.reported = 0;
+        self.new_events = (0, 0);
+    }
+
     fn commit_events(&mut self) {
         let start = self.reported;
         while self.reported < self.events.len()
@@ -462,6 +415,7 @@ impl Stepper {
                 self.inputs.psi_dot_ref != self.held.psi_dot_ref
             }
             (ControlMode::Proportional, _) => false,
+            (ControlMode::Relative, _) => self.inputs.psi_ddot != self.held.psi_ddot,
         }
     }
 
@@ -485,6 +439,7 @@ impl Stepper {
                     h,
                     self.cfg.rtol,
                     self.cfg.rtol,
+                    self.n_err(),
                 );
                 self.stats.rhs_evals += 6;
                 self.last = Some(LastStep {
@@ -496,7 +451,7 @@ impl Stepper {
             }
         }
         self.held = self.inputs;
-        self.settle_mode();
+        self.settle_mode()?;
         self.check_derivative()
     }
 
@@ -515,27 +470,33 @@ impl Stepper {
         })
     }
 
-    fn segment(&self, t: f64) -> (Segment, f64) {
+    pub(super) fn segment(&self, t: f64) -> (Segment, f64) {
         self.cfg.reference.segment(t, self.held.psi_dot_ref)
     }
 
-    /// The unclamped controller torque.
+    /// The unclamped controller torque; `Relative` mode has no limit to
+    /// saturate against (its torque is [`Self::torque`]'s), so 0.
     #[inline]
-    fn demand(&self, seg: Segment, t: f64, y: &State) -> f64 {
+    pub(super) fn demand(&self, seg: Segment, t: f64, y: &State) -> f64 {
         match self.cfg.control {
             ControlMode::Torque => self.held.tau_cmd,
             ControlMode::Proportional => self.cfg.params.k_p * (seg.at(t) - dynamics::psi_dot(y)),
+            ControlMode::Relative => 0.0,
         }
     }
 
     #[inline]
-    fn torque(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> f64 {
+    pub(super) fn torque(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> f64 {
+        if self.cfg.control == ControlMode::Relative {
+            let p = &self.cfg.params;
+            return dynamics::accel_for_relative(p, mode.contact, y, self.held.psi_ddot).1;
+        }
         mode.sat
             .apply(self.demand(seg, t, y), self.cfg.params.tau_max)
     }
 
     #[inline]
-    fn rhs(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> State {
+    pub(super) fn rhs(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> State {
         let tau = self.torque(mode, seg, t, y);
         let a = dynamics::accel(&self.cfg.params, mode.contact, y, tau);
         dynamics::derivative(y, &a, tau)
@@ -543,12 +504,12 @@ impl Stepper {
 
     fn psi_dot_target(&self, seg: Segment, t: f64) -> f64 {
         match self.cfg.control {
-            ControlMode::Torque => 0.0,
+            ControlMode::Torque | ControlMode::Relative => 0.0,
             ControlMode::Proportional => seg.at(t),
         }
     }
 
-    fn outputs_at(&self, t: f64, y: &State, mode: Mode, jumps: u32) -> Outputs {
+    fn outputs_at(&self, t: f64, y: &State, mode: Mode, counters: Counters) -> Outputs {
         let (seg, _) = self.segment(t);
         let tau = self.torque(mode, seg, t, y);
         Outputs::compute(
@@ -556,109 +517,21 @@ impl Stepper {
             t,
             y,
             mode.contact,
-            jumps,
+            counters,
             tau,
             self.psi_dot_target(seg, t),
         )
     }
 
-    fn outputs_at_point(&self, p: &Point) -> Outputs {
-        self.outputs_at(p.t, &p.y, p.mode, p.jumps)
+    pub(super) fn outputs_at_point(&self, p: &Point) -> Outputs {
+        self.outputs_at(p.t, &p.y, p.mode, p.counters)
     }
 
-    /// Re-derives the discrete mode at `cur` from the state and the current
-    /// segment (after a breakpoint, a restart or an event): saturation from
-    /// the demanded torque, and lift-off if the normal force is not positive.
-    fn settle_mode(&mut self) {
-        let (seg, _) = self.segment(self.cur.t);
-        let u = self.demand(seg, self.cur.t, &self.cur.y);
-        self.cur.mode.sat = Saturation::of(u, self.cfg.params.tau_max);
-        self.lift_off_if_due(seg);
-        self.cur.f = self.rhs(self.cur.mode, seg, self.cur.t, &self.cur.y);
-        self.stats.rhs_evals += 1;
-    }
-
-    /// Lifts off now if rolling and the contact can no longer hold (the
-    /// switching function is already at or below zero).
-    fn lift_off_if_due(&mut self, seg: Segment) {
-        if self.cur.mode.contact == Contact::Rolling
-            && self.switch_value(Switch::Liftoff, self.cur.mode, seg, self.cur.t, &self.cur.y)
-                <= 0.0
-        {
-            self.lift_off();
-        }
-    }
-
-    fn record(&mut self, kind: EventKind) {
+    pub(super) fn record(&mut self, kind: EventKind) {
         let o = self.outputs_at_point(&self.cur);
         self.events.push(Event { kind, outputs: o });
         self.cur.n_events = self.events.len();
         self.stats.events += 1;
-    }
-
-    fn lift_off(&mut self) {
-        let r = self.cfg.params.r;
-        self.cur.mode.contact = Contact::Flight;
-        self.cur.risen = false;
-        self.cur.jumps += 1;
-        // Velocities are continuous at lift-off: the rolling constraint's.
-        self.cur.y[ix::X_D] = r * self.cur.y[ix::PHI_D];
-        self.cur.y[ix::Y_D] = 0.0;
-        self.cur.y[ix::Y] = 0.0;
-        self.record(EventKind::Liftoff);
-    }
-
-    fn switches(&self, mode: Mode) -> ([Switch; 4], usize) {
-        let mut out = [Switch::Liftoff; 4];
-        let mut n = 0;
-        let mut push = |s| {
-            out[n] = s;
-            n += 1;
-        };
-        match mode.contact {
-            Contact::Rolling => push(Switch::Liftoff),
-            Contact::Flight => {
-                push(Switch::Landing);
-                push(Switch::Apex);
-            }
-        }
-        if self.cfg.control == ControlMode::Proportional {
-            match mode.sat {
-                Saturation::Free => {
-                    push(Switch::SatUp);
-                    push(Switch::SatLo);
-                }
-                _ => push(Switch::SatExit),
-            }
-        }
-        (out, n)
-    }
-
-    /// Switching function: positive while the mode holds.
-    #[inline]
-    fn switch_value(&self, sw: Switch, mode: Mode, seg: Segment, t: f64, y: &State) -> f64 {
-        let tmax = self.cfg.params.tau_max;
-        match sw {
-            Switch::Liftoff => {
-                // Paper: the normal force vanishes *and* the centre of mass
-                // moves up. max(.,.) <= 0 exactly when both hold.
-                let tau = self.torque(mode, seg, t, y);
-                let l2 = dynamics::rolling(&self.cfg.params, y, tau).lambda_2;
-                let (_, vyc) = dynamics::com_velocity(&self.cfg.params, y);
-                l2.max(-vyc)
-            }
-            Switch::Landing => {
-                if self.cur.risen {
-                    y[ix::Y]
-                } else {
-                    y[ix::Y] + PENETRATION_LIMIT * self.cfg.params.r
-                }
-            }
-            Switch::Apex => y[ix::Y_D],
-            Switch::SatUp => tmax - self.demand(seg, t, y),
-            Switch::SatLo => tmax + self.demand(seg, t, y),
-            Switch::SatExit => mode.sat.margin(self.demand(seg, t, y), tmax),
-        }
     }
 
     /// Takes one accepted step from `cur`, ending at the next breakpoint or
@@ -669,6 +542,7 @@ impl Stepper {
         self.check_derivative()?;
         let (seg, t_bp) = self.segment(self.cur.t);
         let rtol = self.cfg.rtol;
+        let n_err = self.n_err();
         let mode = self.cur.mode;
         let t0 = self.cur.t;
         let to_bp = t_bp - t0;
@@ -684,7 +558,7 @@ impl Stepper {
                 h = hmax;
             }
             let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
-            let s = dopri5::step(&sys, t0, &self.cur.y, &self.cur.f, h, rtol, rtol);
+            let s = dopri5::step(&sys, t0, &self.cur.y, &self.cur.f, h, rtol, rtol, n_err);
             self.stats.rhs_evals += 6;
             // `err <= 1` is false for NaN; an accepted state must be finite.
             if s.err <= 1.0 && finite(&s.y1) {
@@ -788,7 +662,7 @@ impl Stepper {
             Some((te, sw)) if te < t1 => {
                 // Redo the step to the event so the state there is of full order.
                 let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
-                let s = dopri5::step(&sys, t0, &before.y, &before.f, te - t0, rtol, rtol);
+                let s = dopri5::step(&sys, t0, &before.y, &before.f, te - t0, rtol, rtol, n_err);
                 self.stats.rhs_evals += 6;
                 self.last = Some(LastStep {
                     before,
@@ -796,7 +670,7 @@ impl Stepper {
                 });
                 self.cur.t = te;
                 self.cur.y = s.y1;
-                self.apply_switch(sw);
+                self.apply_switch(sw)?;
             }
             Some((_, sw)) => {
                 self.last = Some(LastStep {
@@ -805,9 +679,9 @@ impl Stepper {
                 });
                 self.cur.t = t1;
                 self.cur.y = step.y1;
-                self.apply_switch(sw);
+                self.apply_switch(sw)?;
                 if at_bp && !self.cur.ended {
-                    self.settle_mode();
+                    self.settle_mode()?;
                 }
             }
             None => {
@@ -819,7 +693,7 @@ impl Stepper {
                 self.cur.y = step.y1;
                 self.cur.f = step.f1;
                 if at_bp {
-                    self.settle_mode();
+                    self.settle_mode()?;
                 }
             }
         }
@@ -843,12 +717,17 @@ impl Stepper {
                 && p.max_penetration.is_finite()
                 && p.max_penetration >= 0.0
                 && p.n_events <= self.events.len()
+                && p.counters.impact_loss.is_finite()
+                && p.counters.impact_loss >= 0.0
+                && p.y[ix::FRICTION] >= 0.0
+                && (self.cfg.contact == ContactModel::Full
+                    || matches!(p.mode.contact, Contact::Rolling | Contact::Flight))
         };
         if !point_ok(&self.cur) {
             return bad("the integrator's point");
         }
         for i in [&self.inputs, &self.held] {
-            if !(i.psi_dot_ref.is_finite() && i.tau_cmd.is_finite()) {
+            if !(i.psi_dot_ref.is_finite() && i.tau_cmd.is_finite() && i.psi_ddot.is_finite()) {
                 return bad("inputs");
             }
         }
@@ -880,10 +759,10 @@ impl Stepper {
         }) {
             return bad("events");
         }
-        if self.cur.mode.contact == Contact::Rolling
+        if self.cur.mode.contact != Contact::Flight
             && (self.cur.y[ix::Y] != 0.0 || self.cur.y[ix::Y_D] != 0.0)
         {
-            return bad("rolling off the ground");
+            return bad("on the ground but off it");
         }
         // Finite numbers can still be absurd: speeds whose energy overflows,
         // at the communication point or where the integrator stands.
@@ -893,33 +772,11 @@ impl Stepper {
         }
         Ok(())
     }
-
-    fn apply_switch(&mut self, sw: Switch) {
-        self.cur.just = Some(sw);
-        match sw {
-            Switch::Liftoff => self.lift_off(),
-            Switch::Landing => {
-                self.cur.ended = true;
-                self.record(EventKind::Landing);
-            }
-            Switch::Apex => self.record(EventKind::Apex),
-            Switch::SatUp => self.cur.mode.sat = Saturation::Upper,
-            Switch::SatLo => self.cur.mode.sat = Saturation::Lower,
-            Switch::SatExit => self.cur.mode.sat = Saturation::Free,
-        }
-        let (seg, _) = self.segment(self.cur.t);
-        if matches!(sw, Switch::SatUp | Switch::SatLo | Switch::SatExit) {
-            // A torque change (saturation) can itself end the contact.
-            self.lift_off_if_due(seg);
-        }
-        self.cur.f = self.rhs(self.cur.mode, seg, self.cur.t, &self.cur.y);
-        self.stats.rhs_evals += 1;
-    }
 }
 
 /// Every component finite (one pass; NaN and infinities both fail).
 #[inline]
-fn finite(v: &State) -> bool {
+pub(super) fn finite(v: &State) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 

@@ -3,14 +3,24 @@
 
 use wheelbot::cli::run::{run, Row, Run};
 use wheelbot::control::{ControlMode, Profile, Reference};
-use wheelbot::sim::{Config, EventKind};
+use wheelbot::sim::{Config, ContactModel, EventKind};
 
+/// The paper's model and controller on one of its profiles.
 pub fn paper(profile: Profile, rtol: f64) -> Config {
     Config {
         reference: Reference::Profile(profile),
         control: ControlMode::Proportional,
+        contact: ContactModel::Paper,
         rtol,
         ..Config::default()
+    }
+}
+
+/// The full model (slip, impacts, repeated jumps) on one of the paper's profiles.
+pub fn full(profile: Profile, rtol: f64) -> Config {
+    Config {
+        contact: ContactModel::Full,
+        ..paper(profile, rtol)
     }
 }
 

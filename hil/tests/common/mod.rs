@@ -11,7 +11,7 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 use wheelbot::control::{Profile, Reference};
 use wheelbot::physics::Params;
-use wheelbot::sim::Config;
+use wheelbot::sim::{Config, ContactModel};
 use wheelbot_hil::driver::ConnectOptions;
 use wheelbot_hil::emulator::{Emulator, Faults};
 use wheelbot_hil::frame::Frame;
@@ -151,9 +151,12 @@ pub fn paper_options() -> ConnectOptions {
     }
 }
 
+/// The paper's vertical jump in the paper's model (the run ends at the
+/// first landing).
 pub fn vertical_jump() -> Config {
     Config {
         reference: Reference::Profile(Profile::VerticalJump),
+        contact: ContactModel::Paper,
         ..Config::default()
     }
 }

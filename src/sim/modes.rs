@@ -1,0 +1,340 @@
+//! The discrete modes of the hybrid system, their switching functions, and
+//! what happens at each switch: lift-off, landing (the paper's end of the
+//! run, or an impact with friction and restitution), the stick–slip
+//! transitions, and the controller's saturation. The equations are in
+//! `physics`; their derivation in `docs/contact-model.md`.
+
+use super::config::ContactModel;
+use super::events::{EventKind, StepError};
+use super::stepper::{Stepper, PENETRATION_LIMIT};
+use crate::control::{ControlMode, Saturation, Segment};
+use crate::physics::dynamics::{self, ix};
+use crate::physics::{impact, Contact, State};
+use serde::{Deserialize, Serialize};
+
+/// While slipping, the normal force's denominator (`slip_denominator`)
+/// must stay above this: at zero the rigid contact problem has no unique
+/// solution (Painlevé), and near it the normal force grows without bound.
+pub const PAINLEVE_MARGIN: f64 = 1e-6;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(super) struct Mode {
+    pub contact: Contact,
+    pub sat: Saturation,
+}
+
+/// A switching function's name: positive while its mode holds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(super) enum Switch {
+    Liftoff,
+    Landing,
+    Apex,
+    SatUp,
+    SatLo,
+    SatExit,
+    /// Rolling: the friction needed, `lambda_1`, stays below `mu lambda_2`
+    /// (slip would start forward) / above `−mu lambda_2` (backward).
+    SlipForward,
+    SlipBackward,
+    /// Slipping: the contact point keeps moving in the slip direction.
+    SlipEnd,
+    /// Slipping: the normal force stays determined.
+    Painleve,
+}
+
+impl Stepper {
+    fn full(&self) -> bool {
+        self.cfg.contact == ContactModel::Full
+    }
+
+    pub(super) fn switches(&self, mode: Mode) -> ([Switch; 5], usize) {
+        let mut out = [Switch::Liftoff; 5];
+        let mut n = 0;
+        let mut push = |s| {
+            out[n] = s;
+            n += 1;
+        };
+        match mode.contact {
+            Contact::Rolling => {
+                push(Switch::Liftoff);
+                if self.full() {
+                    push(Switch::SlipForward);
+                    push(Switch::SlipBackward);
+                }
+            }
+            Contact::Slipping { .. } => {
+                push(Switch::Liftoff);
+                push(Switch::SlipEnd);
+                push(Switch::Painleve);
+            }
+            Contact::Flight => {
+                push(Switch::Landing);
+                push(Switch::Apex);
+            }
+        }
+        if self.cfg.control == ControlMode::Proportional {
+            match mode.sat {
+                Saturation::Free => {
+                    push(Switch::SatUp);
+                    push(Switch::SatLo);
+                }
+                _ => push(Switch::SatExit),
+            }
+        }
+        (out, n)
+    }
+
+    /// Switching function: positive while the mode holds.
+    #[inline]
+    pub(super) fn switch_value(
+        &self,
+        sw: Switch,
+        mode: Mode,
+        seg: Segment,
+        t: f64,
+        y: &State,
+    ) -> f64 {
+        let p = &self.cfg.params;
+        let tmax = p.tau_max;
+        match sw {
+            Switch::Liftoff => {
+                let tau = self.torque(mode, seg, t, y);
+                match mode.contact {
+                    Contact::Slipping { .. } => {
+                        dynamics::slipping(p, y, tau, mode.contact.sigma()).lambda_2
+                    }
+                    _ if self.full() => dynamics::rolling(p, y, tau).lambda_2,
+                    _ => {
+                        // Paper: the normal force vanishes *and* the centre
+                        // of mass moves up. max(.,.) <= 0 exactly when both hold.
+                        let l2 = dynamics::rolling(p, y, tau).lambda_2;
+                        let (_, vyc) = dynamics::com_velocity(p, y);
+                        l2.max(-vyc)
+                    }
+                }
+            }
+            Switch::SlipForward | Switch::SlipBackward => {
+                let tau = self.torque(mode, seg, t, y);
+                let a = dynamics::rolling(p, y, tau);
+                let side = if sw == Switch::SlipForward { -1.0 } else { 1.0 };
+                p.mu * a.lambda_2 + side * a.lambda_1
+            }
+            Switch::SlipEnd => mode.contact.sigma() * dynamics::contact_velocity(p, y),
+            Switch::Painleve => {
+                dynamics::slip_denominator(p, y, mode.contact.sigma()) - PAINLEVE_MARGIN
+            }
+            Switch::Landing => {
+                if self.cur.risen {
+                    y[ix::Y]
+                } else {
+                    y[ix::Y] + PENETRATION_LIMIT * p.r
+                }
+            }
+            Switch::Apex => y[ix::Y_D],
+            Switch::SatUp => tmax - self.demand(seg, t, y),
+            Switch::SatLo => tmax + self.demand(seg, t, y),
+            Switch::SatExit => mode.sat.margin(self.demand(seg, t, y), tmax),
+        }
+    }
+
+    /// Re-derives the discrete mode at `cur` from the state and the current
+    /// segment (after a breakpoint, a restart or an event): saturation from
+    /// the demanded torque, then the contact (see [`Self::settle_contact`]).
+    pub(super) fn settle_mode(&mut self) -> Result<(), StepError> {
+        let (seg, _) = self.segment(self.cur.t);
+        let u = self.demand(seg, self.cur.t, &self.cur.y);
+        self.cur.mode.sat = Saturation::of(u, self.cfg.params.tau_max);
+        self.settle_contact(seg)?;
+        self.cur.f = self.rhs(self.cur.mode, seg, self.cur.t, &self.cur.y);
+        self.stats.rhs_evals += 1;
+        Ok(())
+    }
+
+    /// Makes the contact mode one the state and the torque allow, now: a
+    /// time event (a torque step at a breakpoint or an input change) can
+    /// take the friction out of its cone or the normal force below zero
+    /// at once. Rolling may give way to slipping, either to flight.
+    fn settle_contact(&mut self, seg: Segment) -> Result<(), StepError> {
+        for _ in 0..3 {
+            let mode = self.cur.mode;
+            let (t, y) = (self.cur.t, self.cur.y);
+            match mode.contact {
+                Contact::Flight => return Ok(()),
+                Contact::Rolling => {
+                    if self.switch_value(Switch::Liftoff, mode, seg, t, &y) <= 0.0 {
+                        self.lift_off();
+                    } else if self.full()
+                        && self.switch_value(Switch::SlipForward, mode, seg, t, &y) < 0.0
+                    {
+                        self.start_slip(true, seg)?;
+                    } else if self.full()
+                        && self.switch_value(Switch::SlipBackward, mode, seg, t, &y) < 0.0
+                    {
+                        self.start_slip(false, seg)?;
+                    } else {
+                        return Ok(());
+                    }
+                }
+                Contact::Slipping { .. } => {
+                    if self.switch_value(Switch::Painleve, mode, seg, t, &y) <= 0.0 {
+                        return Err(self.painleve());
+                    }
+                    if self.switch_value(Switch::Liftoff, mode, seg, t, &y) <= 0.0 {
+                        self.lift_off();
+                    } else {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn painleve(&self) -> StepError {
+        let p = &self.cfg.params;
+        StepError::Contact {
+            what: format!(
+                "Painlevé's paradox: slipping with mu = {} at theta = {:.6} rad, the normal \
+                 force of the rigid contact has no unique solution (1 + (m_p/m_o)(sin²θ + mu \
+                 sigma sinθ cosθ) <= 0); lower mu or change the masses",
+                p.mu,
+                self.cur.y[ix::THETA]
+            ),
+            t: self.cur.t,
+        }
+    }
+
+    pub(super) fn lift_off(&mut self) {
+        let r = self.cfg.params.r;
+        if self.cur.mode.contact == Contact::Rolling {
+            // Velocities are continuous at lift-off: the rolling constraint's.
+            self.cur.y[ix::X_D] = r * self.cur.y[ix::PHI_D];
+        }
+        self.cur.mode.contact = Contact::Flight;
+        self.cur.risen = false;
+        self.cur.counters.jumps += 1;
+        self.cur.y[ix::Y_D] = 0.0;
+        self.cur.y[ix::Y] = 0.0;
+        self.record(EventKind::Liftoff);
+    }
+
+    /// Rolling gives way to slipping in the direction of the friction that
+    /// was needed. The contact point starts from rest relative to the
+    /// ground, so it must then accelerate that way (else the contact
+    /// problem is inconsistent, which Coulomb friction rules out unless
+    /// it is Painlevé's case).
+    fn start_slip(&mut self, forward: bool, seg: Segment) -> Result<(), StepError> {
+        self.cur.mode.contact = Contact::Slipping { forward };
+        let mode = self.cur.mode;
+        if self.switch_value(Switch::Painleve, mode, seg, self.cur.t, &self.cur.y) <= 0.0 {
+            return Err(self.painleve());
+        }
+        self.record(EventKind::SlipStart);
+        Ok(())
+    }
+
+    /// The contact point stopped while slipping: it sticks if the friction
+    /// rolling needs is inside the cone, else it slides the way that
+    /// friction points.
+    fn end_slip(&mut self, seg: Segment) -> Result<(), StepError> {
+        let p = self.cfg.params;
+        let rolling = Mode {
+            contact: Contact::Rolling,
+            sat: self.cur.mode.sat,
+        };
+        let tau = self.torque(rolling, seg, self.cur.t, &self.cur.y);
+        let a = dynamics::rolling(&p, &self.cur.y, tau);
+        if a.lambda_1.abs() <= p.mu * a.lambda_2 {
+            self.cur.mode.contact = Contact::Rolling;
+            // The root is located to EVENT_TOL; make the contact point's
+            // velocity exactly zero, as rolling requires.
+            self.cur.y[ix::X_D] = p.r * self.cur.y[ix::PHI_D];
+            self.record(EventKind::Stick);
+            return Ok(());
+        }
+        let forward = a.lambda_1 > 0.0;
+        let was = self.cur.mode.contact;
+        self.cur.mode.contact = Contact::Slipping { forward };
+        if self.cur.mode.contact != was {
+            self.record(EventKind::SlipReversal);
+        }
+        Ok(())
+    }
+
+    /// The hoop reaches the ground. The paper's model ends the run here;
+    /// the full model applies the impact law and goes on: a bounce if the
+    /// rebound is faster than `v_bounce`, else contact, rolling or
+    /// slipping as the impact leaves the contact point.
+    fn land(&mut self) -> Result<(), StepError> {
+        self.cur.counters.landings += 1;
+        self.record(EventKind::Landing);
+        if !self.full() {
+            self.cur.ended = true;
+            return Ok(());
+        }
+        let p = self.cfg.params;
+        let y = self.cur.y;
+        let w = impact::inverse_mass(&p, &y);
+        let v_t = dynamics::contact_velocity(&p, &y);
+        let r =
+            impact::impact(w, v_t, y[ix::Y_D], p.mu, p.e_n).map_err(|e| StepError::Contact {
+                what: e.to_string(),
+                t: self.cur.t,
+            })?;
+        let mut y1 = impact::apply_impulse(&p, &y, r.p_t, r.p_n);
+        y1[ix::Y] = 0.0;
+        let kind = if r.v_n > p.v_bounce {
+            self.cur.mode.contact = Contact::Flight;
+            self.cur.risen = false;
+            self.cur.counters.jumps += 1;
+            EventKind::Bounce
+        } else {
+            // Too slow to fly: the rest of the normal velocity goes with
+            // the impact (and is counted in its loss).
+            y1[ix::Y_D] = 0.0;
+            self.cur.mode.contact = if r.stuck_at_end {
+                y1[ix::X_D] = p.r * y1[ix::PHI_D];
+                Contact::Rolling
+            } else {
+                Contact::Slipping {
+                    forward: r.v_t > 0.0,
+                }
+            };
+            EventKind::Touchdown
+        };
+        // The loss is the kinetic energy taken (the configuration does not
+        // change, so neither does the potential energy). Never negative:
+        // the impact law cannot create energy, and a rounding-level gain
+        // is not a loss.
+        let loss = dynamics::energy(&p, &y) - dynamics::energy(&p, &y1);
+        self.cur.counters.impact_loss += loss.max(0.0);
+        self.cur.y = y1;
+        self.record(kind);
+        Ok(())
+    }
+
+    pub(super) fn apply_switch(&mut self, sw: Switch) -> Result<(), StepError> {
+        self.cur.just = Some(sw);
+        let (seg, _) = self.segment(self.cur.t);
+        match sw {
+            Switch::Liftoff => self.lift_off(),
+            Switch::Landing => self.land()?,
+            Switch::Apex => self.record(EventKind::Apex),
+            Switch::SatUp => self.cur.mode.sat = Saturation::Upper,
+            Switch::SatLo => self.cur.mode.sat = Saturation::Lower,
+            Switch::SatExit => self.cur.mode.sat = Saturation::Free,
+            Switch::SlipForward => self.start_slip(true, seg)?,
+            Switch::SlipBackward => self.start_slip(false, seg)?,
+            Switch::SlipEnd => self.end_slip(seg)?,
+            Switch::Painleve => return Err(self.painleve()),
+        }
+        if !self.cur.ended {
+            // A torque change (saturation), a new contact mode or an
+            // impact can itself change the contact at once.
+            self.settle_contact(seg)?;
+        }
+        self.cur.f = self.rhs(self.cur.mode, seg, self.cur.t, &self.cur.y);
+        self.stats.rhs_evals += 1;
+        Ok(())
+    }
+}
