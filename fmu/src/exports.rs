@@ -599,6 +599,8 @@ pub extern "C" fn fmi2DoStep(
                 "the run ends at the first landing, t = {:.12} s (fmi2LastSuccessfulTime)",
                 r.time
             )
+        } else if let Some(why) = &r.stopped_by {
+            format!("{why} (fmi2LastSuccessfulTime = {:.12} s)", r.time)
         } else if r.incomplete {
             format!(
                 "max_steps = {} integrator steps ran out at t = {:.12} s, before the end of the \

@@ -66,6 +66,9 @@ pub struct StepReport {
     /// The time reached: `currentCommunicationPoint + h`, the landing, or
     /// where the step budget ran out.
     pub time: f64,
+    /// Why an incomplete step stopped, when it is not the budget (the
+    /// integrator's step size underflowed: dynamics too stiff for it).
+    pub stopped_by: Option<String>,
 }
 
 /// The status of the last fmi2DoStep (fmi2GetStatus(fmi2DoStepStatus)).
@@ -431,6 +434,15 @@ impl Model {
         if !(self.time.is_finite() && self.time >= 0.0) {
             return Err(format!("time {} is not a model time", self.time));
         }
+        // Inputs without a variable of their own (psi_ddot drives the
+        // bodies in HIL) are held here too.
+        let i = self.inputs;
+        if ![i.psi_dot_ref, i.tau_cmd, i.psi_ddot]
+            .iter()
+            .all(|x| x.is_finite())
+        {
+            return Err("an input that is not finite".into());
+        }
         for (n, t) in [
             ("liftoff_time", self.liftoff_time),
             ("landing_time", self.landing_time),
@@ -580,18 +592,42 @@ impl Model {
         }
         let stepper = self.stepper.as_mut().expect("StepComplete has a stepper");
         let dt = target - stepper.time();
-        if dt.is_nan() || dt <= 0.0 {
-            return Err(format!(
-                "the step to t = {target} is too small to advance the model"
-            ));
+        if dt <= 0.0 {
+            // A positive step too small to change the time in floating
+            // point (t + h == t): a valid request that has nothing to do.
+            // The master's next communication point is `target` too.
+            self.time = target.max(self.time);
+            self.last_step = StepStatus::Ok;
+            return Ok(StepReport {
+                events: Vec::new(),
+                ended: false,
+                incomplete: false,
+                time: self.time,
+                stopped_by: None,
+            });
         }
         let adv = match stepper.advance(dt) {
             Ok(a) => a,
-            Err(
-                e @ (StepError::StepSizeUnderflow(_)
-                | StepError::NonFinite { .. }
-                | StepError::Contact { .. }),
-            ) => {
+            Err(StepError::StepSizeUnderflow(t)) => {
+                // The dynamics need steps below the integrator's floor
+                // (e.g. a stiff gain on a tiny inertia). Nothing moved: the
+                // stepper is back at the start of the step, a consistent
+                // point, so this is fmi2Discard at the last successful time
+                // (the master may restore a state or change parameters).
+                self.mode = Mode::StepFailed;
+                self.last_step = StepStatus::Discard;
+                return Ok(StepReport {
+                    events: Vec::new(),
+                    ended: false,
+                    incomplete: true,
+                    time: self.time,
+                    stopped_by: Some(format!(
+                        "the integrator's step size underflowed at t = {t:.12} s: the \
+                         dynamics with these parameters are too stiff to integrate"
+                    )),
+                });
+            }
+            Err(e @ (StepError::NonFinite { .. } | StepError::Contact { .. })) => {
                 // The model cannot go on from here (a master may still
                 // restore an earlier FMU state).
                 self.mode = Mode::Error;
@@ -633,6 +669,7 @@ impl Model {
             ended: adv.terminated,
             incomplete: !adv.complete,
             time: self.time,
+            stopped_by: None,
         })
     }
 
@@ -674,6 +711,7 @@ impl Model {
             ended: adv.terminated,
             incomplete: false,
             time: self.time,
+            stopped_by: None,
         })
     }
 

@@ -53,7 +53,8 @@ fn u64_at(b: &[u8], at: usize) -> u64 {
     u64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"))
 }
 
-/// Decodes a buffer made by [`encode`]; bytes after the payload are ignored.
+/// Decodes a buffer made by [`encode`], exactly: a buffer longer than the
+/// state it holds is refused too (the caller's size is part of the request).
 pub fn decode(b: &[u8]) -> Res<Model> {
     if b.len() < HEADER_LEN || b[..8] != MAGIC {
         return Err("not a serialized state of this FMU (bad magic)".into());
@@ -74,6 +75,12 @@ pub fn decode(b: &[u8]) -> Res<Model> {
     if len > avail {
         return Err(format!(
             "serialized state is truncated: payload of {len} bytes, {avail} given"
+        ));
+    }
+    if len < avail {
+        return Err(format!(
+            "serialized state has {} bytes after its payload of {len} (the size given is not the state's)",
+            avail - len
         ));
     }
     let payload = &b[HEADER_LEN..HEADER_LEN + len as usize];
@@ -145,5 +152,59 @@ mod tests {
             .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
             .collect();
         assert!(decode(&garbage).is_err());
+    }
+
+    /// Every single 8-byte overwrite of the payload with NaN or an
+    /// infinity, with the checksum recomputed (anyone can), is refused: a
+    /// float the model reads is never taken unchecked.
+    #[test]
+    fn no_crafted_non_finite_float_is_accepted() {
+        for contact in [0, 1] {
+            let mut m = Model::new();
+            m.set_integers(
+                &[
+                    by_name("reference").unwrap().vr,
+                    by_name("contact_model").unwrap().vr,
+                ],
+                &[1, contact],
+            )
+            .unwrap();
+            m.enter_initialization_mode();
+            m.exit_initialization_mode().unwrap();
+            let mut t = 0.0;
+            while t < 5.33 {
+                t = m.do_step(t, 0.01).unwrap().time;
+            }
+            let good = encode(&m).unwrap();
+            for o in HEADER_LEN..good.len() - 8 {
+                for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut b = good.clone();
+                    b[o..o + 8].copy_from_slice(&v.to_le_bytes());
+                    let sum = checksum(&b[..28], &b[HEADER_LEN..]);
+                    b[28..36].copy_from_slice(&sum.to_le_bytes());
+                    if let Ok(d) = decode(&b) {
+                        assert!(
+                            d == d,
+                            "contact_model {contact}: NaN at payload byte {} accepted",
+                            o - HEADER_LEN
+                        );
+                        let e = format!("{d:?}");
+                        assert!(
+                            !e.contains("inf"),
+                            "contact_model {contact}: infinity at payload byte {} accepted",
+                            o - HEADER_LEN
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bytes_after_the_state_are_refused() {
+        let mut bytes = encode(&running_model()).unwrap();
+        bytes.push(0);
+        let e = decode(&bytes).unwrap_err();
+        assert!(e.contains("after its payload"), "{e}");
     }
 }

@@ -198,8 +198,11 @@ pub const fn range(name: &'static str, min: f64, max: f64) -> Range {
 /// and keep every product in the equations well inside f64, so that a
 /// typo (`g = 1e50`) is refused instead of integrated. `m_p` may be tiny:
 /// the `m_p → 0` limit (a bare hoop) is a meaningful analytic check.
-/// `g = 0` (no gravity) and `k_p = 0` (motor idle) are meaningful, and so
-/// are a frictionless floor (`mu = 0`) and a plastic impact (`e_n = 0`);
+/// Gravity must be positive: the robot starts standing on the ground, and
+/// with `g = 0` nothing presses it there (the normal force is exactly 0 at
+/// rest, so the contact is neither holding nor lifting). A milli-g is
+/// the floor. `k_p = 0` (motor idle) is meaningful, and so are a
+/// frictionless floor (`mu = 0`) and a plastic impact (`e_n = 0`);
 /// `e_n` above 1 would create energy. A bounce threshold of 0 would let
 /// shrinking bounces go on for ever.
 pub const RANGES: [Range; 12] = [
@@ -208,7 +211,7 @@ pub const RANGES: [Range; 12] = [
     range("R", 1e-3, 10.0),
     range("l_p", 1e-6, 10.0),
     range("I_o", 1e-12, 1e4),
-    range("g", 0.0, 1e3),
+    range("g", 1e-3, 1e3),
     range("k_p", 0.0, 1e3),
     range("tau_max", 1e-9, 1e4),
     range("K_t", 1e-6, 1e2),
@@ -266,6 +269,7 @@ mod tests {
         for (name, v) in [
             ("g", 1e50),
             ("g", -1.0),
+            ("g", 0.0),
             ("m_o", 0.0),
             ("k_p", -0.1),
             ("K_t", 1e9),
@@ -277,7 +281,7 @@ mod tests {
         }
         // The ends of a range are inside it.
         let mut p = Params::default();
-        p.set("g", 0.0).unwrap();
+        p.set("g", 1e-3).unwrap();
         p.set("k_p", 0.0).unwrap();
         p.validate().unwrap();
     }

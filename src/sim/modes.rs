@@ -285,7 +285,11 @@ impl Stepper {
         y1[ix::Y] = 0.0;
         let kind = if r.v_n > p.v_bounce {
             self.cur.mode.contact = Contact::Flight;
-            self.cur.risen = false;
+            // The rebound leaves upward at v_n > v_bounce > 0: the hoop is
+            // above the ground from the first instant (unlike a no-slip
+            // lift-off, whose flight can start with a dip), so the landing
+            // is y = 0 from here.
+            self.cur.risen = true;
             self.cur.counters.jumps += 1;
             EventKind::Bounce
         } else {
@@ -319,7 +323,15 @@ impl Stepper {
         match sw {
             Switch::Liftoff => self.lift_off(),
             Switch::Landing => self.land()?,
-            Switch::Apex => self.record(EventKind::Apex),
+            Switch::Apex => {
+                // A located apex above the ground proves the hoop has risen
+                // even when a whole low hop falls inside one step, where
+                // the step-end samples can miss it.
+                if self.cur.y[ix::Y] > 0.0 {
+                    self.cur.risen = true;
+                }
+                self.record(EventKind::Apex)
+            }
             Switch::SatUp => self.cur.mode.sat = Saturation::Upper,
             Switch::SatLo => self.cur.mode.sat = Saturation::Lower,
             Switch::SatExit => self.cur.mode.sat = Saturation::Free,
