@@ -52,15 +52,18 @@ def client_config(connect):
     return conf
 
 
-def vertical_jump(fmu, h=1e-3):
-    """Steps until the FMU terminates; returns every step reply."""
+def vertical_jump(fmu, h=1e-3, t_end=8.0):
+    """Steps the vertical jump until `t_end` or the end of the run (the
+    paper's contact model ends at the first landing); returns every step
+    reply."""
     fmu.set(reference=1)
     rows = []
-    while True:
+    for _ in range(round(t_end / h)):
         r = fmu.step(h)
         rows.append(r)
         if r["terminated"]:
-            return rows
+            break
+    return rows
 
 
 def main():
@@ -74,8 +77,8 @@ def main():
         fmu = RemoteFmu(session, a.key)
         rows = vertical_jump(fmu, a.step)
     last = rows[-1]["outputs"]
-    print(f"{len(rows)} steps: lift-off at {last['liftoff_time']:.9f} s, landing at {last['landing_time']:.9f} s, "
-          f"x = {last['x']:.4f} m")
+    print(f"{len(rows)} steps: lift-off at {last['liftoff_time']:.9f} s, first landing at "
+          f"{last['landing_time']:.9f} s, {last['landings']} landings, x = {last['x']:.4f} m")
     if a.csv:
         names = fmu.description["outputs"]
         with open(a.csv, "w", newline="") as f:

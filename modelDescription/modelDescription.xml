@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{fddaa7bf-678b-cd86-4767-950b2fd65bc6}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{20e78f0c-eb4e-9506-de3a-e60385ac16a7}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -55,7 +55,7 @@
     <Category name="logStatusError" description="Calls that return fmi2Error, and why"/>
     <Category name="logAll" description="Every message"/>
   </LogCategories>
-  <DefaultExperiment startTime="0.0" stopTime="6.0" tolerance="1e-9" stepSize="0.001"/>
+  <DefaultExperiment startTime="0.0" stopTime="8.0" tolerance="1e-9" stepSize="0.001"/>
   <ModelVariables>
     <ScalarVariable name="m_o" valueReference="0" description="Hoop mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="1e-6" max="10000.0" start="0.475"/>
@@ -73,7 +73,7 @@
       <Real unit="kg.m2" min="1e-12" max="10000.0" start="0.0027436"/>
     </ScalarVariable>
     <ScalarVariable name="g" valueReference="5" description="Gravitational acceleration" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m/s2" min="0.0" max="1000.0" start="9.81"/>
+      <Real unit="m/s2" min="0.001" max="1000.0" start="9.81"/>
     </ScalarVariable>
     <ScalarVariable name="k_p" valueReference="6" description="Proportional gain of the psi_dot controller" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m.s/rad" min="0.0" max="1000.0" start="0.05"/>

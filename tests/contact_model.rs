@@ -87,8 +87,10 @@ fn energy_balance_holds_through_slips_impacts_and_flights() {
 fn friction_power_is_never_positive_while_slipping() {
     let mut rng = Rng(7);
     for _ in 0..10_000 {
-        let mut p = Params::default();
-        p.mu = rng.range(0.0, 2.0);
+        let p = Params {
+            mu: rng.range(0.0, 2.0),
+            ..Params::default()
+        };
         let mut s = State::zeros();
         s[ix::THETA] = rng.range(-PI, PI);
         s[ix::PHI_D] = rng.range(-50.0, 50.0);
@@ -130,13 +132,16 @@ fn random_impacts_conserve_what_they_must_and_never_create_energy() {
     let mut rng = Rng(42);
     let (mut jams, mut stuck_through, mut slid) = (0, 0, 0);
     for case in 0..10_000 {
-        let mut p = Params::default();
-        p.mu = if case % 10 == 0 {
+        let mu = if case % 10 == 0 {
             0.0
         } else {
             rng.range(0.0, 3.0)
         };
-        p.e_n = rng.range(0.0, 1.0);
+        let p = Params {
+            mu,
+            e_n: rng.range(0.0, 1.0),
+            ..Params::default()
+        };
         let mut s = State::zeros();
         s[ix::THETA] = rng.range(-PI, PI);
         s[ix::PHI_D] = rng.range(-100.0, 100.0);
@@ -205,9 +210,11 @@ fn an_impact_that_sticks_throughout_is_newton_s() {
     let mut rng = Rng(3);
     let mut n = 0;
     for _ in 0..2000 {
-        let mut p = Params::default();
-        p.mu = 10.0; // inside the cone for every configuration here
-        p.e_n = rng.range(0.0, 1.0);
+        let p = Params {
+            mu: 10.0, // inside the cone for every configuration here
+            e_n: rng.range(0.0, 1.0),
+            ..Params::default()
+        };
         let mut s = State::zeros();
         s[ix::THETA] = rng.range(-PI, PI);
         s[ix::PHI_D] = rng.range(-50.0, 50.0);

@@ -17,10 +17,11 @@ use std::sync::OnceLock;
 pub const MODEL_IDENTIFIER: &str = "WheelPendulum";
 pub const MODEL_NAME: &str = "WheelPendulum";
 
-/// DefaultExperiment: the paper's vertical jump ends before 6 s; 1 kHz is
-/// the robot's control rate.
+/// DefaultExperiment: the paper's vertical jump lands before 5.4 s; the
+/// full contact model's repeated jumps are shown to 8 s (the main job's
+/// run); 1 kHz is the robot's control rate.
 pub const DEFAULT_START: f64 = 0.0;
-pub const DEFAULT_STOP: f64 = 6.0;
+pub const DEFAULT_STOP: f64 = 8.0;
 pub const DEFAULT_STEP: f64 = 1e-3;
 
 /// A float as XML: the shortest text that reads back as the same f64.

@@ -181,6 +181,24 @@ impl Stepper {
                     }
                     if self.switch_value(Switch::Liftoff, mode, seg, t, &y) <= 0.0 {
                         self.lift_off();
+                    } else if !self.slip_direction_holds(mode, seg) {
+                        // A new torque (a time event) can turn the contact
+                        // point back the instant it started to slide, when
+                        // its velocity is still zero: the slip-end switch
+                        // starts at zero there and would not see it.
+                        self.end_slip(seg)?;
+                        let mode = self.cur.mode;
+                        if matches!(mode.contact, Contact::Slipping { .. })
+                            && !self.slip_direction_holds(mode, seg)
+                        {
+                            return Err(StepError::Contact {
+                                what: "the contact point can slide neither way and rolling needs \
+                                       more friction than mu gives: the rigid contact problem has \
+                                       no solution here"
+                                    .into(),
+                                t: self.cur.t,
+                            });
+                        }
                     } else {
                         return Ok(());
                     }
@@ -188,6 +206,33 @@ impl Stepper {
             }
         }
         Ok(())
+    }
+
+    /// The slip direction agrees with the contact point's motion: it
+    /// moves that way, or it is at rest (to rounding) and accelerates that
+    /// way.
+    fn slip_direction_holds(&self, mode: Mode, seg: Segment) -> bool {
+        let p = &self.cfg.params;
+        let y = &self.cur.y;
+        let sigma = mode.contact.sigma();
+        let v = sigma * dynamics::contact_velocity(p, y);
+        // A slip-end root is located to rounding, not to zero.
+        let scale = y[ix::X_D].abs() + p.r * y[ix::PHI_D].abs();
+        let tiny = 1e-9 + 1e-12 * scale;
+        if v > tiny {
+            return true;
+        }
+        if v < -tiny {
+            return false;
+        }
+        let tau = self.torque(mode, seg, self.cur.t, y);
+        let a = dynamics::slipping(p, y, tau, sigma);
+        // At a slip start located on the dense output the contact point's
+        // acceleration passes through zero (the friction needed is on the
+        // cone's edge): only a clearly opposite one is a contradiction.
+        let a_c = a.x_dd - p.r * a.phi_dd;
+        let scale_a = p.g + a.x_dd.abs() + p.r * a.phi_dd.abs();
+        sigma * a_c >= -1e-8 * scale_a
     }
 
     fn painleve(&self) -> StepError {

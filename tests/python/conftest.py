@@ -45,4 +45,11 @@ def run_cli(tmp_path, *args):
 
 @pytest.fixture(scope="session")
 def cli_vertical_jump(tmp_path_factory):
-    return run_cli(tmp_path_factory.mktemp("cli"), "--reference", "vertical-jump")
+    """The paper's model: the run ends at the first landing."""
+    return run_cli(tmp_path_factory.mktemp("cli"), "--reference", "vertical-jump", "--set", "contact_model=0")
+
+
+@pytest.fixture(scope="session")
+def cli_vertical_jump_full(tmp_path_factory):
+    """The full contact model (the default) to 8 s: slips, impacts, flights."""
+    return run_cli(tmp_path_factory.mktemp("cli"), "--reference", "vertical-jump", "--t-end", "8")

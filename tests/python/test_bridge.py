@@ -57,7 +57,7 @@ def bridge(fmu_path):
     assert "terminated and freed" in p.stderr.read()
 
 
-def direct_fmpy(fmu_path, h):
+def direct_fmpy(fmu_path, h, t_end=8.0):
     md = read_model_description(fmu_path)
     d = extract(fmu_path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -72,7 +72,7 @@ def direct_fmpy(fmu_path, h):
     t, rows = 0.0, []
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import fmi2Discard
-    while True:
+    for k in range(round(t_end / h)):
         try:
             s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             t += h
@@ -86,9 +86,10 @@ def direct_fmpy(fmu_path, h):
             row[v.name] = s.getReal([v.valueReference])[0] if v.type == "Real" else s.getInteger([v.valueReference])[0]
         rows.append(row)
         if done:
-            s.terminate()
-            s.freeInstance()
-            return rows
+            break
+    s.terminate()
+    s.freeInstance()
+    return rows
 
 
 def test_python_client_steps_the_vertical_jump_bit_for_bit(bridge, fmu_path):
@@ -96,12 +97,14 @@ def test_python_client_steps_the_vertical_jump_bit_for_bit(bridge, fmu_path):
     h = 1e-3
     remote = vertical_jump(fmu, h)
     direct = direct_fmpy(fmu_path, h)
-    assert len(remote) == len(direct) > 5000
+    # The default contact model: slips, impacts and flights to 8 s.
+    assert len(remote) == len(direct) == 8000
     for r, d in zip(remote, direct):
         assert r["time"] == d["time"]
         for name, value in r["outputs"].items():
             assert value == d[name], (r["time"], name)
-    assert remote[-1]["terminated"] and remote[-1]["status"] == "discard"
+    assert remote[-1]["outputs"]["landings"] >= 2
+    assert not remote[-1]["terminated"] and remote[-1]["status"] == "ok"
 
 
 def test_bad_messages_get_error_replies_and_the_bridge_keeps_serving(bridge):

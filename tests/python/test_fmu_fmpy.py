@@ -35,7 +35,9 @@ def test_model_description_declares_the_interface(fmu_path):
 
 
 def test_vertical_jump_reproduces_the_cli_and_stops_at_the_landing(fmu_path, cli_vertical_jump):
-    r = simulate_fmu(fmu_path, start_values={"reference": 1}, output_interval=1e-3, output=REALS + ["phase"])
+    r = simulate_fmu(
+        fmu_path, start_values={"reference": 1, "contact_model": 0}, output_interval=1e-3, output=REALS + ["phase"]
+    )
     cli = {round(float(row["time"]), 12): row for row in cli_vertical_jump}
     landing = [float(row["time"]) for row in cli_vertical_jump if row["event"] == "landing"]
     assert len(landing) == 1
@@ -52,6 +54,28 @@ def test_vertical_jump_reproduces_the_cli_and_stops_at_the_landing(fmu_path, cli
         compared += 1
     assert compared == len(r) > 5000
     assert abs(r["y"][-1]) < 1e-9  # on the ground at the end
+
+
+def test_full_model_reproduces_the_cli_through_slips_impacts_and_flights(fmu_path, cli_vertical_jump_full):
+    """The default contact model to the default stop time (8 s): fmpy's rows
+    equal the CLI's, and the FMU counts the landings the CLI reports."""
+    out = REALS + ["v_slip", "friction_loss", "impact_loss", "landings", "phase"]
+    r = simulate_fmu(fmu_path, start_values={"reference": 1}, output_interval=1e-3, output=out)
+    assert abs(r["time"][-1] - 8.0) < 1e-12, "runs to the stop time, not to the landing"
+    cli = {round(float(row["time"]), 12): row for row in cli_vertical_jump_full}
+    landings = [row for row in cli_vertical_jump_full if row["event"] == "landing"]
+    assert len(landings) >= 2
+    assert int(r["landings"][-1]) == len(landings)
+    compared = 0
+    for row in r:
+        c = cli.get(round(float(row["time"]), 12))
+        assert c is not None, f"no CLI row at t = {row['time']}"
+        for n in REALS + ["v_slip", "friction_loss", "impact_loss"]:
+            a, b = float(row[n]), float(c[n])
+            assert abs(a - b) <= 1e-9 * max(1.0, abs(b)), (row["time"], n, a, b)
+        compared += 1
+    assert compared == len(r) > 7000
+    assert set(int(p) for p in r["phase"]) == {0, 1, 2}, "rolls, slips and flies"
 
 
 def liftoff_time(fmu_path, step):
@@ -85,8 +109,13 @@ def test_input_driven_run_follows_the_builtin_profile(fmu_path):
         dtype=[("time", float), ("psi_dot_ref", float), ("tau_cmd", float)],
     )
     out = ["psi_dot_target", "x", "liftoff_time", "landing_time"]
-    a = simulate_fmu(fmu_path, start_values={"reference": 0}, input=signals, step_size=h, output_interval=h, output=out)
-    b = simulate_fmu(fmu_path, start_values={"reference": 1}, step_size=h, output_interval=h, output=out)
+    # The paper's model: after its landing the full model's hops are
+    # chaotic (MODEL.md), and a 1 ms staircase moves them.
+    paper = {"contact_model": 0}
+    a = simulate_fmu(
+        fmu_path, start_values={"reference": 0, **paper}, input=signals, step_size=h, output_interval=h, output=out
+    )
+    b = simulate_fmu(fmu_path, start_values={"reference": 1, **paper}, step_size=h, output_interval=h, output=out)
     # The row at t_k reports the target held over the step that ended
     # there: the profile's value at t_(k-1), where fmpy applied it.
     t = a["time"]

@@ -118,16 +118,21 @@ def test_fmpy_validates_the_proxy_and_its_variables_are_the_served_fmus(served, 
     assert len(mine.outputs) == len(theirs.outputs)
 
 
-def test_simulate_fmu_through_the_proxy_equals_the_local_fmu_bit_for_bit(served, fmu_path):
+@pytest.mark.parametrize("contact_model", [0, 1])
+def test_simulate_fmu_through_the_proxy_equals_the_local_fmu_bit_for_bit(served, fmu_path, contact_model):
     _, proxy = served
-    kw = dict(start_values={"reference": 1}, output_interval=1e-3, stop_time=6.0)
+    kw = dict(start_values={"reference": 1, "contact_model": contact_model}, output_interval=1e-3, stop_time=8.0)
     remote, local = simulate_fmu(proxy, **kw), simulate_fmu(fmu_path, **kw)
     assert remote.dtype.names == local.dtype.names
     assert len(remote) == len(local) > 5000
     for n in local.dtype.names:
         assert np.array_equal(remote[n], local[n]), n
-    # The run ends at the landing (fmi2Discard, terminated), as locally.
-    assert remote["time"][-1] == local["landing_time"][-1] < 6.0
+    if contact_model == 0:
+        # The paper's model ends at the landing (fmi2Discard, terminated), as locally.
+        assert remote["time"][-1] == local["landing_time"][-1] < 6.0
+    else:
+        # The full one runs to the stop time through its impacts.
+        assert remote["time"][-1] == 8.0 and remote["landings"][-1] >= 2
 
 
 def test_one_driver_per_instance_others_may_watch(served):
