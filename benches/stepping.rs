@@ -155,7 +155,7 @@ fn rk4_vertical_jump(p: &Params, m: usize) -> f64 {
 
 mod ode {
     use super::*;
-    pub type V = ode_solvers::SVector<f64, 9>;
+    pub type V = ode_solvers::SVector<f64, 10>;
     pub struct Sys(pub Params);
     impl ode_solvers::System<f64, V> for Sys {
         fn system(&self, t: f64, y: &V, dy: &mut V) {
