@@ -28,7 +28,22 @@ use crate::rounds::{Reply, Rounds};
 use crate::tinymovr::spec::*;
 use crate::tinymovr::{frame_id, split_id, Value};
 use crate::transport::{Bus, BusEvent};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+/// At rest, for the start of a run: a relative rate below this (rad/s,
+/// 650 ticks/s, far above an encoder's jitter at standstill).
+pub const AT_REST_PSI_DOT: f64 = 0.5;
+
+/// The shortest reply timeout: a round of four reads and their replies
+/// takes about 0.5 ms on the wire at 1 Mbit/s, and the firmware answers
+/// from its CAN interrupt; below 1 ms a healthy driver would look silent.
+pub const MIN_REPLY_TIMEOUT: Duration = Duration::from_millis(1);
+
+/// The longest slice of a wait for replies: a stop request (SIGINT) is
+/// seen within it, whatever the reply timeout.
+const WAIT_SLICE: Duration = Duration::from_millis(5);
 
 /// Settings of a connection.
 #[derive(Debug, Clone, PartialEq)]
@@ -80,9 +95,13 @@ impl ConnectOptions {
     /// Refuses settings that cannot work, before anything is sent.
     pub fn validate(&self) -> Result<(), HilError> {
         let bad = |s: String| Err(HilError::BadOption(s));
-        if self.reply_timeout.is_zero() || self.reply_timeout > Duration::from_secs(1) {
+        if self.node == 0 {
+            // The firmware refuses CAN id 0 (`CAN_set_ID` takes 1..=255).
+            return bad("node 0 is not a Tinymovr node id (1..=255)".into());
+        }
+        if self.reply_timeout < MIN_REPLY_TIMEOUT || self.reply_timeout > Duration::from_secs(1) {
             return bad(format!(
-                "reply timeout {:?} must be within (0, 1 s]",
+                "reply timeout {:?} must be within [1 ms, 1 s] (a round of reads takes about 0.5 ms on the wire)",
                 self.reply_timeout
             ));
         }
@@ -98,6 +117,19 @@ impl ConnectOptions {
                 "watchdog timeout {wd} s must be within {:.4} s and {:.1} s (the firmware's counter)",
                 2.0 / WATCHDOG_TICK_HZ,
                 65535.0 / WATCHDOG_TICK_HZ
+            ));
+        }
+        // Each request kicks the driver's watchdog: a host that kept asking
+        // a driver whose replies no longer reach it would hold it in closed
+        // loop blind. The reads a run may miss in a row must end within
+        // the watchdog timeout (and `Tinymovr` stops sending at that
+        // timeout in any case).
+        let blind = self.reply_timeout.as_secs_f64() * f64::from(self.max_missed);
+        if blind > wd * (1.0 + 1e-9) {
+            return bad(format!(
+                "reply timeout {:?} x max_missed {} = {blind} s exceeds the watchdog timeout {wd} s: \
+                 the host's requests would keep the driver in closed loop that long without a reply",
+                self.reply_timeout, self.max_missed
             ));
         }
         let vl = rad_to_ticks(self.velocity_limit);
@@ -175,6 +207,28 @@ pub struct Tinymovr {
     /// Frames sent and received (for the loop statistics).
     pub frames: u64,
     clamped: u64,
+    /// When the oldest request still without a valid reply went out (none
+    /// since the last reply: `None`): no frame goes out once this is a
+    /// watchdog timeout old, since our frames would keep kicking the
+    /// watchdog of a driver we no longer hear.
+    unanswered_since: Option<Instant>,
+    /// Anything but a read was sent (a setting, a mode, a set-point).
+    wrote: bool,
+    /// Set (to the signal number) to end the session: a wait for replies
+    /// ends within [`WAIT_SLICE`].
+    stop: Option<Arc<AtomicUsize>>,
+    /// The first failed write to the CAN log.
+    log_error: Option<String>,
+}
+
+/// The name of a stop signal.
+pub fn signal_name(sig: usize) -> &'static str {
+    match sig as i32 {
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        libc::SIGHUP => "SIGHUP",
+        _ => "a signal",
+    }
 }
 
 impl Tinymovr {
@@ -185,6 +239,18 @@ impl Tinymovr {
         bus: Box<dyn Bus>,
         opts: ConnectOptions,
         log: Option<CanLog>,
+    ) -> Result<Tinymovr, HilError> {
+        Tinymovr::connect_with_stop(bus, opts, log, None)
+    }
+
+    /// [`Tinymovr::connect`], and the session ends (IDLE if the firmware
+    /// is known) as soon as `stop` is non-zero, also in the middle of a
+    /// wait for replies; the error is [`HilError::Interrupted`].
+    pub fn connect_with_stop(
+        bus: Box<dyn Bus>,
+        opts: ConnectOptions,
+        log: Option<CanLog>,
+        stop: Option<Arc<AtomicUsize>>,
     ) -> Result<Tinymovr, HilError> {
         opts.validate()?;
         let lost_after = opts.reply_timeout * (opts.max_missed + 1);
@@ -202,6 +268,10 @@ impl Tinymovr {
             longest_gap: Duration::ZERO,
             frames: 0,
             clamped: 0,
+            unanswered_since: None,
+            wrote: false,
+            stop,
+            log_error: None,
         };
         // The hash first, with the wildcard hash field.
         let hash = match t.read_ids([frame_id(t.opts.node, 0, 0)], [Ty::U32], ["protocol_hash"]) {
@@ -220,6 +290,18 @@ impl Tinymovr {
     }
 
     fn bring_up(&mut self) -> Result<(), HilError> {
+        // Before anything is written: a driver in closed loop is another
+        // host's run (or one still within its watchdog), and a pendulum
+        // already turning is not the rest a run starts from.
+        let [state, mode, vel] = self.read_many([Ep::State, Ep::Mode, Ep::VelEstimate])?;
+        let (state, mode) = (state.as_f64() as u8, mode.as_f64() as u8);
+        if state == STATE_CL_CONTROL {
+            return Err(HilError::Busy { mode });
+        }
+        let psi_dot = ticks_to_rad(vel.as_f64());
+        if !(psi_dot.abs() <= AT_REST_PSI_DOT) {
+            return Err(HilError::NotAtRest { psi_dot });
+        }
         let flags = self.read_flags()?;
         if flags.any_error() {
             return Err(HilError::DriverErrors(flags));
@@ -306,10 +388,58 @@ impl Tinymovr {
         frame_id(self.opts.node, fw.hash8(), fw.id(ep))
     }
 
-    fn send(&mut self, f: &Frame) -> Result<(), HilError> {
+    /// Logs `f`; the first failure is kept (and ends the session at the
+    /// next frame to send).
+    fn log_frame(&mut self, f: &Frame) {
         if let Some(l) = &mut self.log {
-            let _ = l.log(f);
+            if let Err(e) = l.log(f) {
+                self.log_error.get_or_insert(e.to_string());
+            }
         }
+    }
+
+    /// The first failed write to the CAN log, if any.
+    pub fn log_error(&self) -> Option<&str> {
+        self.log_error.as_deref()
+    }
+
+    /// The watchdog timeout in force: read back once set, the one asked
+    /// for until then.
+    fn watchdog(&self) -> Duration {
+        if self.limits.watchdog.is_zero() {
+            self.opts.watchdog
+        } else {
+            self.limits.watchdog
+        }
+    }
+
+    /// Why no frame may go out now: a stop request, a CAN log that cannot
+    /// be written, or no valid reply for a watchdog timeout (our frames
+    /// would keep kicking the watchdog of a driver we no longer hear).
+    fn may_send(&self) -> Result<(), HilError> {
+        if let Some(sig) = self.stop.as_ref().map(|s| s.load(Ordering::Relaxed)) {
+            if sig != 0 {
+                return Err(HilError::Interrupted(signal_name(sig)));
+            }
+        }
+        if let Some(e) = &self.log_error {
+            return Err(HilError::Output(format!("CAN log: {e}")));
+        }
+        if let Some(t) = self.unanswered_since {
+            let blind = t.elapsed();
+            if blind >= self.watchdog() {
+                return Err(HilError::Blind {
+                    since: blind,
+                    watchdog: self.watchdog(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn send(&mut self, f: &Frame) -> Result<(), HilError> {
+        self.may_send()?;
+        self.log_frame(f);
         self.frames += 1;
         let now = Instant::now();
         if let Some(prev) = self.last_send {
@@ -338,6 +468,7 @@ impl Tinymovr {
         if self.closed {
             return Err(HilError::Closed);
         }
+        self.wrote = true;
         self.send(&Frame::data(self.id(ep), &v.encode()))
     }
 
@@ -359,6 +490,7 @@ impl Tinymovr {
         if self.closed {
             return Err(HilError::Closed);
         }
+        self.wrote = true;
         self.send(&Frame::remote(self.id(ep), 0))
     }
 
@@ -388,11 +520,12 @@ impl Tinymovr {
         self.closed = true;
         let outcome = match self.fw {
             None => IdleOutcome::NotSent,
+            // Reads change nothing on the driver: IDLE would only stop
+            // what another host runs on it.
+            Some(_) if !self.wrote => IdleOutcome::OnlyReads,
             Some(fw) => {
                 let f = Frame::remote(frame_id(self.opts.node, fw.hash8(), fw.id(Ep::Idle)), 0);
-                if let Some(l) = &mut self.log {
-                    let _ = l.log(&f);
-                }
+                self.log_frame(&f);
                 match self.bus.send(&f) {
                     Ok(()) => IdleOutcome::Sent,
                     Err(e) => IdleOutcome::SendFailed(e.to_string()),
@@ -400,7 +533,9 @@ impl Tinymovr {
             }
         };
         if let Some(l) = &mut self.log {
-            let _ = l.flush();
+            if let Err(e) = l.flush() {
+                self.log_error.get_or_insert(e.to_string());
+            }
         }
         outcome
     }
@@ -483,24 +618,34 @@ impl Tinymovr {
             for k in 0..N {
                 if got[k].is_none() {
                     self.send(&Frame::remote(ids[k], 0))?;
-                    self.rounds.sent(ids[k], Instant::now());
+                    let now = Instant::now();
+                    self.unanswered_since.get_or_insert(now);
+                    self.rounds.sent(ids[k], now);
                 }
             }
-            let deadline = Instant::now() + self.opts.reply_timeout;
+            // Not beyond a watchdog timeout of unanswered requests (they
+            // kick it).
+            let mut deadline = Instant::now() + self.opts.reply_timeout;
+            if let Some(t) = self.unanswered_since {
+                deadline = deadline.min(t + self.watchdog());
+            }
             while got.iter().any(Option::is_none) {
+                if let Some(sig) = self.stop.as_ref().map(|s| s.load(Ordering::Relaxed)) {
+                    if sig != 0 {
+                        return Err(HilError::Interrupted(signal_name(sig)));
+                    }
+                }
                 let left = deadline.saturating_duration_since(Instant::now());
                 if left.is_zero() {
                     break;
                 }
                 let event = self
                     .bus
-                    .recv(left)
+                    .recv(left.min(WAIT_SLICE))
                     .map_err(|e| HilError::Bus(format!("read failed: {e}")))?;
                 match event {
                     Some(BusEvent::Frame(f)) => {
-                        if let Some(l) = &mut self.log {
-                            let _ = l.log(&f);
-                        }
+                        self.log_frame(&f);
                         // Requests (ours cannot come back; another host's
                         // can) and frames on ids we did not ask are not
                         // replies.
@@ -517,6 +662,7 @@ impl Tinymovr {
                             continue;
                         };
                         self.missed = 0;
+                        self.unanswered_since = None;
                         got[k] = Some(Value::decode(tys[k], f.payload()).map_err(|e| {
                             HilError::MalformedReply {
                                 endpoint: names[k],
@@ -541,6 +687,9 @@ impl Tinymovr {
                 None => return Ok(got.map(|v| v.expect("all replies are in"))),
                 Some(k) => {
                     self.missed += 1;
+                    // The next request may not go out (requests unanswered
+                    // for a watchdog timeout): say so rather than ask again.
+                    self.may_send()?;
                     if self.missed >= self.opts.max_missed {
                         return Err(HilError::NoReply {
                             endpoint: names[k],

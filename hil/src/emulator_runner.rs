@@ -85,3 +85,60 @@ pub fn run(
     }
     Ok(())
 }
+
+/// An emulated driver on a thread of this process, on an in-memory wire:
+/// `hil-run --interface emulated[:silent-after=S]` runs against it (tests
+/// of the host binary on a machine without CAN). Dropping it stops the
+/// emulator.
+pub struct Background {
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Background {
+    /// `spec`: empty, or `:silent-after=S` (the driver stops answering S
+    /// seconds after the start).
+    pub fn start(
+        node: u8,
+        spec: &str,
+    ) -> Result<(crate::transport::memory::MemoryBus, Background), String> {
+        let mut faults = crate::emulator::Faults::default();
+        if let Some(rest) = spec.strip_prefix(':') {
+            for item in rest.split(',') {
+                match item.split_once('=') {
+                    Some(("silent-after", v)) => {
+                        let t: f64 = v.parse().map_err(|_| format!("emulated: bad time `{v}`"))?;
+                        faults.silent_after = Some(t);
+                    }
+                    _ => return Err(format!("emulated: unknown fault `{item}` (silent-after=S)")),
+                }
+            }
+        } else if !spec.is_empty() {
+            return Err(format!("unknown interface `emulated{spec}`"));
+        }
+        let (host, mut dev) = crate::transport::memory::pair();
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let p = wheelbot::physics::Params::default();
+            let mut emu = Emulator::new(&crate::tinymovr::spec::FIRMWARES[0], node, p, faults);
+            let _ = run(&mut emu, &mut dev, Duration::from_micros(250), &s, None);
+        });
+        Ok((
+            host,
+            Background {
+                stop,
+                thread: Some(thread),
+            },
+        ))
+    }
+}
+
+impl Drop for Background {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}

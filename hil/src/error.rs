@@ -101,6 +101,9 @@ pub enum IdleOutcome {
     SendFailed(String),
     /// The firmware is not known: nothing but the hash read was sent.
     NotSent,
+    /// Nothing but reads went to the driver (no setting, no mode): IDLE
+    /// would change nothing of ours, and could stop another host's run.
+    OnlyReads,
 }
 
 impl fmt::Display for IdleOutcome {
@@ -114,6 +117,10 @@ impl fmt::Display for IdleOutcome {
             IdleOutcome::NotSent => write!(
                 f,
                 "nothing but the protocol hash read was sent to the driver (not even IDLE)"
+            ),
+            IdleOutcome::OnlyReads => write!(
+                f,
+                "nothing but reads was sent to the driver (no setting, not even IDLE)"
             ),
         }
     }
@@ -165,8 +172,26 @@ pub enum HilError {
         late: Duration,
         bound: Duration,
     },
-    /// SIGINT or SIGTERM.
+    /// SIGINT, SIGTERM or SIGHUP.
     Interrupted(&'static str),
+    /// At connect, the driver was already in closed loop (in `mode`):
+    /// another host's run, or one that ended less than a watchdog timeout
+    /// ago.
+    Busy {
+        mode: u8,
+    },
+    /// At connect, the pendulum was turning.
+    NotAtRest {
+        psi_dot: f64,
+    },
+    /// No valid reply for a watchdog timeout: the host stopped sending
+    /// (its requests would keep the driver's watchdog from tripping).
+    Blind {
+        since: Duration,
+        watchdog: Duration,
+    },
+    /// An output (the CAN log) could not be written.
+    Output(String),
     Bus(String),
     Closed,
     /// The fault that ended the session, and what became of IDLE.
@@ -242,7 +267,7 @@ impl fmt::Display for HilError {
                 write!(f, "the driver's `{endpoint}` reads {value}: {why}")
             }
             HilError::BadSetpoint(e) => write!(f, "set-point refused (nothing sent): {e}"),
-            HilError::BadOption(e) => write!(f, "bad HIL setting (nothing sent): {e}"),
+            HilError::BadOption(e) => write!(f, "bad HIL setting: {e}"),
             HilError::FellBehind { time, late, bound } => write!(
                 f,
                 "the loop fell behind the wall clock by {:.1} ms at t = {time:.4} s (bound {:.1} ms)",
@@ -250,6 +275,23 @@ impl fmt::Display for HilError {
                 bound.as_secs_f64() * 1e3
             ),
             HilError::Interrupted(sig) => write!(f, "interrupted by {sig}"),
+            HilError::Busy { mode } => write!(
+                f,
+                "the driver is already in closed loop ({} mode): another host is driving it, or one that stopped is still within its watchdog timeout; this host leaves it alone",
+                if *mode == crate::tinymovr::spec::MODE_VELOCITY { "velocity" } else if *mode == crate::tinymovr::spec::MODE_CURRENT { "current" } else { "another" }
+            ),
+            HilError::NotAtRest { psi_dot } => write!(
+                f,
+                "the robot must be at rest when the run starts: psi_dot reads {psi_dot:.3} rad/s (beyond {} rad/s)",
+                crate::driver::AT_REST_PSI_DOT
+            ),
+            HilError::Blind { since, watchdog } => write!(
+                f,
+                "no valid reply from the driver for {:.1} ms, its watchdog timeout ({:.1} ms): stopped sending (our requests would keep its watchdog from tripping)",
+                since.as_secs_f64() * 1e3,
+                watchdog.as_secs_f64() * 1e3
+            ),
+            HilError::Output(e) => write!(f, "output: {e}"),
             HilError::Bus(e) => write!(f, "CAN bus: {e}"),
             HilError::Closed => write!(f, "the connection to the driver is closed (after a fault)"),
             HilError::Stopped { cause, idle } => write!(f, "{cause}; {idle}"),

@@ -8,6 +8,7 @@
 
 pub mod candump;
 pub mod clock;
+pub mod consistency;
 pub mod driver;
 pub mod emulator;
 pub mod emulator_runner;

@@ -55,9 +55,7 @@ impl Default for HilOptions {
     }
 }
 
-/// At rest, for the start of a run: a relative rate below this (rad/s,
-/// 650 ticks/s, far above an encoder's jitter at standstill).
-pub const AT_REST_PSI_DOT: f64 = 0.5;
+pub use crate::driver::AT_REST_PSI_DOT;
 
 /// Time as a count of steps: `base + n h`. A step of another size starts
 /// a new count from the time reached (an FMU master's `t_{n+1} - t_n`
@@ -107,6 +105,11 @@ pub struct HilPlant {
     psi_dot_target: f64,
     terminated: bool,
     pub stats: LoopStats,
+    /// CLOCK_MONOTONIC (ns) of the last measurement round's start and end.
+    last_round: (u64, u64),
+    /// The largest relative acceleration a measurement may show
+    /// ([`crate::consistency`]).
+    max_accel: f64,
 }
 
 impl HilPlant {
@@ -133,14 +136,19 @@ impl HilPlant {
         if max_lateness.is_zero() {
             return Err(driver.abort(HilError::BadOption("max_lateness must be positive".into())));
         }
+        let round_start = clock::now_ns();
         let meas = driver.measure()?;
+        let last_round = (round_start, clock::now_ns());
+        let max_accel =
+            crate::consistency::max_acceleration(&cfg.params, f64::from(driver.limits().current));
         // The body model starts at rest: a pendulum already turning would
         // show it, at the first step, an acceleration that did not happen.
+        // (Connect checked it before writing anything; this is in closed
+        // loop, after the settings: the message says IDLE was sent.)
         if meas.psi_dot.abs() > AT_REST_PSI_DOT {
-            return Err(driver.abort(HilError::BadOption(format!(
-                "the robot must be at rest when the run starts: psi_dot reads {:.3} rad/s (beyond {AT_REST_PSI_DOT} rad/s)",
-                meas.psi_dot
-            ))));
+            return Err(driver.abort(HilError::NotAtRest {
+                psi_dot: meas.psi_dot,
+            }));
         }
         let body = Config {
             control: ControlMode::Relative,
@@ -171,6 +179,8 @@ impl HilPlant {
             psi_dot_target: 0.0,
             terminated: false,
             stats: LoopStats::with_capacity(opts.expected_steps),
+            last_round,
+            max_accel,
         })
     }
 
@@ -208,6 +218,32 @@ impl HilPlant {
         }
         self.terminated = a.terminated;
         Ok(())
+    }
+
+    /// A measurement that cannot follow the previous one is a fault (IDLE).
+    fn check_consistent(&mut self, m: &Estimates, round: (u64, u64)) -> Result<(), HilError> {
+        use crate::consistency::{check, Sample};
+        let secs = |ns: u64| ns as f64 * 1e-9;
+        let t_lo = secs(round.0.saturating_sub(self.last_round.1));
+        let t_hi = secs(round.1.saturating_sub(self.last_round.0));
+        let (a, b) = (
+            Sample {
+                psi: self.meas.psi,
+                psi_dot: self.meas.psi_dot,
+            },
+            Sample {
+                psi: m.psi,
+                psi_dot: m.psi_dot,
+            },
+        );
+        match check(a, b, t_lo, t_hi, self.max_accel) {
+            Ok(()) => Ok(()),
+            Err(why) => Err(self.driver.abort(HilError::BadMeasurement {
+                endpoint: crate::tinymovr::spec::def(crate::tinymovr::spec::Ep::VelEstimate).name,
+                value: crate::driver::rad_to_ticks(m.psi_dot),
+                why: format!("inconsistent with the position and the previous reading: {why}"),
+            })),
+        }
     }
 
     fn hw(e: HilError) -> PlantError {
@@ -274,7 +310,11 @@ impl Plant for HilPlant {
             };
             return Err(Self::hw(self.driver.abort(e)));
         }
+        let round_start = clock::now_ns();
         let m = self.driver.measure().map_err(Self::hw)?;
+        let round = (round_start, clock::now_ns());
+        self.check_consistent(&m, round).map_err(Self::hw)?;
+        self.last_round = round;
         let psi_dd = (m.psi_dot - self.model.outputs().psi_dot) / h;
         if let Err(e) = self.integrate(next.time(), psi_dd) {
             // The bodies cannot go on: neither may the motor.

@@ -1,8 +1,12 @@
 //! `hil-run`'s bad input: a clear error naming the setting, exit code 2,
 //! and nothing sent (the bus is not even opened: these run on a machine
-//! without CAN).
+//! without CAN). And the binary's own ends (signals, outputs, the
+//! summary), against an emulated driver in its process
+//! (`--interface emulated`).
 
-use std::process::Command;
+use std::io::Read;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 fn hil_run(args: &[&str]) -> (i32, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_hil-run"))
@@ -16,12 +20,40 @@ fn hil_run(args: &[&str]) -> (i32, String) {
     )
 }
 
+/// hil-run with `args` (the interface among them).
+fn run_with(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hil-run"))
+        .args(args)
+        .output()
+        .expect("hil-run runs")
+}
+
+fn spawn(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_hil-run"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("hil-run runs")
+}
+
+fn summary(stdout: &[u8]) -> serde_json::Value {
+    let s = String::from_utf8_lossy(stdout);
+    serde_json::from_str(s.trim()).unwrap_or_else(|e| panic!("no JSON summary ({e}): {s:?}"))
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("hil-run-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
 #[test]
 fn bad_settings_are_refused_before_the_bus_is_opened() {
     for (args, says) in [
         (&["--step", "0"][..], "--step 0 must be within"),
         (&["--step", "NaN"], "--step NaN must be within"),
-        (&["--step", "1e-9"], "too many"),
+        (&["--step", "1e-9"], "--step 1e-9 must be within"),
         (&["--t-end=-1"], "--t-end -1 must be within"),
         (&["--max-lateness", "0"], "--max-lateness 0 must be within"),
         (
@@ -34,6 +66,43 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
         ),
         (&["--watchdog", "1000"], "--watchdog 1000 must be within"),
         (&["--max-missed", "0"], "max_missed 0 must be within"),
+        // The red team's (issue 10): each was accepted, then failed (or
+        // ran) after frames were sent.
+        (
+            &["--max-lateness", "1e-12"],
+            "--max-lateness 1e-12 must be within",
+        ),
+        (
+            &["--rt-priority", "0"],
+            "--rt-priority 0 must be within 1..=99",
+        ),
+        (
+            &["--rt-priority", "100"],
+            "--rt-priority 100 must be within",
+        ),
+        (&["--node", "0"], "node 0 is not a Tinymovr node id"),
+        (&["--step", "1e-6"], "--step 1e-6 must be within [0.001"),
+        (
+            &["--reply-timeout", "1e-9"],
+            "--reply-timeout 1e-9 must be within",
+        ),
+        (&["--t-end", "1e-300"], "--t-end 1e-300 must be within"),
+        (
+            &["--t-end", "0.005", "--step", "0.01"],
+            "--t-end 0.005 must be within",
+        ),
+        (
+            &["--t-end", "0.015", "--step", "0.01"],
+            "not a whole number of steps",
+        ),
+        (
+            &["--reply-timeout", "1", "--max-missed", "100"],
+            "exceeds the watchdog timeout",
+        ),
+        (
+            &["--watchdog", "0.2", "--max-lateness", "0.3"],
+            "--max-lateness 0.3 must be within",
+        ),
     ] {
         let (code, err) = hil_run(args);
         assert_eq!(code, 2, "{args:?}: {err}");
@@ -43,6 +112,9 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
             "{args:?}: the bus was opened: {err}"
         );
     }
+    // A number too small for plain digits is written short.
+    let (_, err) = hil_run(&["--step", "1e-300"]);
+    assert!(err.contains("1e-300") && err.len() < 300, "{err}");
 }
 
 #[test]
@@ -51,4 +123,339 @@ fn a_missing_interface_is_named_and_nothing_else_happens() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("no-such-can9"), "{err}");
     assert!(!err.contains("IDLE"), "{err}");
+}
+
+#[test]
+fn every_run_that_started_prints_a_summary() {
+    // No driver (the interface does not exist).
+    let out = run_with(&["--interface", "no-such-can9"]);
+    assert_eq!(out.status.code(), Some(1));
+    let s = summary(&out.stdout);
+    assert!(s["error"].as_str().unwrap().contains("no-such-can9"), "{s}");
+    // A driver that does not answer the hash read.
+    let out = run_with(&[
+        "--interface",
+        "emulated:silent-after=0",
+        "--reply-timeout",
+        "0.01",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let s = summary(&out.stdout);
+    assert!(
+        s["error"].as_str().unwrap().contains("protocol_hash"),
+        "{s}"
+    );
+}
+
+#[test]
+fn a_failed_connect_leaves_the_csv_as_it_was() {
+    let csv = tmp("keep.csv");
+    std::fs::write(&csv, "an earlier run\n").unwrap();
+    let out = run_with(&[
+        "--interface",
+        "no-such-can9",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), "an earlier run\n");
+    // A file this run would have created is not left behind.
+    let new = tmp("new.csv");
+    let _ = std::fs::remove_file(&new);
+    run_with(&[
+        "--interface",
+        "no-such-can9",
+        "--csv",
+        new.to_str().unwrap(),
+    ]);
+    assert!(!new.exists());
+}
+
+/// Waits for `child` at most `limit`; its output and how long it took.
+fn wait(mut child: Child, limit: Duration) -> (Option<i32>, String, String, Duration) {
+    let t0 = Instant::now();
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            let (mut out, mut err) = (String::new(), String::new());
+            child
+                .stdout
+                .take()
+                .unwrap()
+                .read_to_string(&mut out)
+                .unwrap();
+            child
+                .stderr
+                .take()
+                .unwrap()
+                .read_to_string(&mut err)
+                .unwrap();
+            return (st.code(), out, err, t0.elapsed());
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("hil-run did not end within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn kill(child: &Child, sig: i32) {
+    // SAFETY: a plain kill(2) on our child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
+}
+
+/// A driver that stops answering 0.5 s into the run, with a host that
+/// would wait 5 s (1 s timeouts, 5 in a row, a 5 s watchdog).
+const SILENT_MID_RUN: [&str; 10] = [
+    "--interface",
+    "emulated:silent-after=0.5",
+    "--watchdog",
+    "5",
+    "--reply-timeout",
+    "1",
+    "--max-missed",
+    "5",
+    "--step",
+    "0.005",
+];
+
+#[test]
+fn a_signal_ends_a_wait_for_replies_at_once() {
+    let log = tmp("sigterm.log");
+    let mut args = SILENT_MID_RUN.to_vec();
+    args.extend(["--can-log", log.to_str().unwrap()]);
+    let child = spawn(&args);
+    std::thread::sleep(Duration::from_millis(1500));
+    kill(&child, libc::SIGTERM);
+    let (code, out, err, took) = wait(child, Duration::from_secs(10));
+    assert_eq!(code, Some(143), "{err}");
+    assert!(took < Duration::from_millis(300), "took {took:?}: {err}");
+    assert!(
+        err.contains("interrupted by SIGTERM") && err.contains("the driver was sent to IDLE"),
+        "{err}"
+    );
+    let s = summary(out.as_bytes());
+    assert!(s["error"].as_str().unwrap().contains("SIGTERM"), "{s}");
+    // The log ends with IDLE (RTR on endpoint Idle of firmware 3.1.x).
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.lines().count() > 10, "{text}");
+}
+
+#[test]
+fn a_second_signal_still_gets_idle_the_log_and_the_summary() {
+    let log = tmp("sigint2.log");
+    let mut args = SILENT_MID_RUN.to_vec();
+    args.extend(["--can-log", log.to_str().unwrap()]);
+    let child = spawn(&args);
+    std::thread::sleep(Duration::from_millis(1500));
+    kill(&child, libc::SIGINT);
+    kill(&child, libc::SIGINT);
+    let (code, out, err, took) = wait(child, Duration::from_secs(10));
+    assert_eq!(code, Some(130), "{err}");
+    assert!(took < Duration::from_millis(300), "took {took:?}: {err}");
+    assert!(err.contains("the driver was sent to IDLE"), "{err}");
+    summary(out.as_bytes());
+    assert!(std::fs::read_to_string(&log).unwrap().lines().count() > 10);
+}
+
+#[test]
+fn a_signal_during_connect_is_not_ignored() {
+    // The hash read never answered: 5 reads of 1 s.
+    let child = spawn(&[
+        "--interface",
+        "emulated:silent-after=0",
+        "--watchdog",
+        "5",
+        "--reply-timeout",
+        "1",
+        "--max-missed",
+        "5",
+    ]);
+    std::thread::sleep(Duration::from_millis(500));
+    kill(&child, libc::SIGINT);
+    let (code, out, err, took) = wait(child, Duration::from_secs(10));
+    assert_eq!(code, Some(130), "{err}");
+    assert!(took < Duration::from_millis(300), "took {took:?}: {err}");
+    assert!(
+        err.contains("interrupted by SIGINT") && err.contains("not even IDLE"),
+        "{err}"
+    );
+    summary(out.as_bytes());
+}
+
+#[test]
+fn unwritable_outputs_are_errors() {
+    let run = |args: &[&str]| {
+        let mut a = vec![
+            "--interface",
+            "emulated",
+            "--step",
+            "0.005",
+            "--t-end",
+            "0.5",
+        ];
+        a.extend(args);
+        run_with(&a)
+    };
+    for (args, says) in [
+        (&["--csv", "/dev/full"][..], "csv: "),
+        (&["--can-log", "/dev/full"], "CAN log: "),
+    ] {
+        let out = run(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.code() == Some(3),
+            "{args:?}: {:?} {err}",
+            out.status
+        );
+        assert!(
+            err.contains(says) && err.contains("No space left"),
+            "{args:?}: {err}"
+        );
+        let s = summary(&out.stdout);
+        assert!(s["error"].as_str().unwrap().contains(says), "{args:?}: {s}");
+    }
+    // stdout itself: a full disk and a closed pipe; no panic (101).
+    let out = Command::new(env!("CARGO_BIN_EXE_hil-run"))
+        .args([
+            "--interface",
+            "emulated",
+            "--step",
+            "0.005",
+            "--t-end",
+            "0.05",
+        ])
+        .stdout(std::fs::File::create("/dev/full").unwrap())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("stdout") && !err.contains("panicked"), "{err}");
+    let mut child = spawn(&[
+        "--interface",
+        "emulated",
+        "--step",
+        "0.005",
+        "--t-end",
+        "0.05",
+    ]);
+    drop(child.stdout.take());
+    let st = child.wait().unwrap();
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert_eq!(st.code(), Some(3), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+fn csv_rows(path: &std::path::Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect()
+}
+
+#[test]
+fn torque_mode_writes_the_reference_it_follows() {
+    let csv = tmp("torque.csv");
+    let out = run_with(&[
+        "--interface",
+        "emulated",
+        "--control",
+        "torque",
+        "--step",
+        "0.005",
+        "--t-end",
+        "0.5",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = csv_rows(&csv);
+    assert_eq!(rows.len(), 100);
+    // The vertical jump's ramp, -2 rad/s² from 0, held over each step
+    // from its start (column 6: psi_dot_target).
+    for r in &rows[1..] {
+        let start = r[0] - 0.005;
+        assert!((r[6] - (-2.0 * start)).abs() < 1e-9, "{r:?}");
+    }
+}
+
+#[test]
+fn the_summary_counts_the_steps_the_csv_has() {
+    // A run that ends at t-end, and one that ends on a fault.
+    let csv = tmp("steps.csv");
+    let out = run_with(&[
+        "--interface",
+        "emulated",
+        "--step",
+        "0.005",
+        "--t-end",
+        "0.05",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let s = summary(&out.stdout);
+    assert_eq!(s["steps"], 10);
+    assert_eq!(s["end_time"], 0.05);
+    assert_eq!(csv_rows(&csv).len(), 10);
+    // The process stopped for 80 ms mid-run: the step wakes 80 ms late,
+    // beyond the 20 ms bound, and ends the run (its figures count in the
+    // loop statistics, not as a step done).
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hil-run"))
+        .args([
+            "--interface",
+            "emulated",
+            "--step",
+            "0.005",
+            "--watchdog",
+            "1",
+            "--reply-timeout",
+            "0.1",
+            "--max-missed",
+            "5",
+            "--max-lateness",
+            "0.02",
+            "--csv",
+            csv.to_str().unwrap(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    kill(&child, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(80));
+    kill(&child, libc::SIGCONT);
+    let st = child.wait().unwrap();
+    let mut out = Vec::new();
+    child.stdout.take().unwrap().read_to_end(&mut out).unwrap();
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert_eq!(st.code(), Some(1), "{err}");
+    assert!(err.contains("fell behind"), "{err}");
+    let s = summary(&out);
+    assert_eq!(
+        s["steps"].as_u64().unwrap() as usize,
+        csv_rows(&csv).len(),
+        "{s}"
+    );
 }

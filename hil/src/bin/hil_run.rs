@@ -6,21 +6,22 @@
 //!
 //! Exit codes: 0 the run ended (landing or `--t-end`), 1 a fault (the
 //! driver was sent to IDLE, unless the message says otherwise), 2 bad
-//! arguments (nothing sent), 130 SIGINT, 143 SIGTERM, 129 SIGHUP (IDLE
-//! sent, log flushed). A second signal exits at once (the driver's
-//! watchdog then stops it).
+//! arguments (nothing sent, no summary), 3 an output (CSV, CAN log,
+//! stdout) could not be written, 130 SIGINT, 143 SIGTERM, 129 SIGHUP
+//! (IDLE sent, log flushed, summary printed; a second signal changes
+//! nothing: the first already ends every wait within a few ms).
 
 use clap::{Parser, ValueEnum};
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use wheelbot::control::{ControlMode, Profile, Reference};
 use wheelbot::physics::Params;
 use wheelbot::sim::{Config, Inputs, Plant};
 use wheelbot_hil::candump::CanLog;
-use wheelbot_hil::driver::{ConnectOptions, HilError, Tinymovr};
+use wheelbot_hil::driver::{signal_name, ConnectOptions, HilError, Tinymovr};
 use wheelbot_hil::plant::{HilOptions, HilPlant};
 use wheelbot_hil::transport::socket::SocketBus;
 
@@ -48,7 +49,8 @@ enum Control {
 )]
 struct Args {
     /// SocketCAN interface of the driver (required: nothing talks to
-    /// hardware by default).
+    /// hardware by default). `emulated` (or `emulated:silent-after=S`):
+    /// an emulated driver in this process, on an in-memory wire (tests).
     #[arg(long)]
     interface: String,
     #[arg(long, default_value_t = 1)]
@@ -90,6 +92,21 @@ struct Args {
     csv: Option<PathBuf>,
 }
 
+/// Prints to stderr; a stderr that cannot be written is no reason to stop
+/// (the exit code still says how the run ended).
+macro_rules! note {
+    ($($t:tt)*) => {{
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
+/// Exit code of a run that ended but an output could not be written.
+const EXIT_OUTPUT: i32 = 3;
+
+/// The shortest step: a step's frames (a set-point, four reads and their
+/// replies, about 900 bits) take about 0.9 ms at 1 Mbit/s.
+const MIN_STEP: f64 = 1e-3;
+
 struct Failure {
     message: String,
     code: i32,
@@ -106,25 +123,52 @@ impl Failure {
     }
 }
 
+/// A number as given, short (`1e-300`, not three hundred digits).
+fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e7).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 fn check_args(a: &Args) -> Result<(), String> {
-    let pos = |name: &str, x: f64, max: f64| {
-        if x.is_finite() && x > 0.0 && x <= max {
+    let within = |name: &str, x: f64, min: f64, max: f64| {
+        if x.is_finite() && x >= min && x <= max {
             Ok(())
         } else {
-            Err(format!("--{name} {x} must be within (0, {max}]"))
+            Err(format!(
+                "--{name} {} must be within [{}, {}]",
+                num(x),
+                num(min),
+                num(max)
+            ))
         }
     };
-    pos("step", a.step, 0.1)?;
-    pos("t-end", a.t_end, 3600.0)?;
-    if let Some(m) = a.max_lateness {
-        pos("max-lateness", m, 10.0)?;
-    }
-    pos("reply-timeout", a.reply_timeout, 1.0)?;
-    pos("watchdog", a.watchdog, 535.0)?;
-    if a.t_end / a.step > 1e8 {
+    within("step", a.step, MIN_STEP, 0.1)
+        .map_err(|e| format!("{e} (a step's frames take about 0.9 ms on a 1 Mbit/s bus)"))?;
+    within("t-end", a.t_end, a.step, 3600.0).map_err(|e| format!("{e} (at least one step)"))?;
+    let n = a.t_end / a.step;
+    if (n - n.round()).abs() > 1e-6 {
         return Err(format!(
-            "--t-end / --step is {} steps: too many",
-            a.t_end / a.step
+            "--t-end {} is not a whole number of steps of {} ({} steps)",
+            num(a.t_end),
+            num(a.step),
+            num(n)
+        ));
+    }
+    within("watchdog", a.watchdog, 0.0, 535.0)?;
+    if let Some(m) = a.max_lateness {
+        // Later than the watchdog, the watchdog trips first; below 0.1 ms
+        // the wake-up of an ordinary kernel alone exceeds it.
+        within("max-lateness", m, 1e-4, a.watchdog)
+            .map_err(|e| format!("{e} (0.1 ms to the watchdog timeout)"))?;
+    }
+    within("reply-timeout", a.reply_timeout, 1e-3, 1.0)?;
+    if !(1..=99).contains(&a.rt_priority) {
+        return Err(format!(
+            "--rt-priority {} must be within 1..=99 (SCHED_FIFO)",
+            a.rt_priority
         ));
     }
     Ok(())
@@ -132,13 +176,96 @@ fn check_args(a: &Args) -> Result<(), String> {
 
 /// The signals that stop a run with IDLE: Ctrl-C, `kill`, and a closed
 /// terminal (an ssh session that drops).
-const SIGNAL_NAMES: [(usize, &str); 3] = [
-    (signal_hook::consts::SIGINT as usize, "SIGINT"),
-    (signal_hook::consts::SIGTERM as usize, "SIGTERM"),
-    (signal_hook::consts::SIGHUP as usize, "SIGHUP"),
+const SIGNALS: [i32; 3] = [
+    signal_hook::consts::SIGINT,
+    signal_hook::consts::SIGTERM,
+    signal_hook::consts::SIGHUP,
 ];
 
-fn run(a: &Args, signal: &AtomicUsize) -> Result<serde_json::Value, Failure> {
+/// The bus: SocketCAN, or an emulated driver on an in-memory wire.
+fn open_bus(
+    a: &Args,
+    emulated: &mut Option<wheelbot_hil::emulator_runner::Background>,
+) -> Result<Box<dyn wheelbot_hil::transport::Bus>, String> {
+    if let Some(spec) = a.interface.strip_prefix("emulated") {
+        let (bus, emu) = wheelbot_hil::emulator_runner::Background::start(a.node, spec)?;
+        *emulated = Some(emu);
+        return Ok(Box::new(bus));
+    }
+    let filter = (u32::from(a.node) << 21, 0xFF << 21);
+    SocketBus::open(&a.interface, &[filter])
+        .map(|b| Box::new(b) as Box<dyn wheelbot_hil::transport::Bus>)
+        .map_err(|e| format!("{}: {e}", a.interface))
+}
+
+/// The CSV file: checked before anything is sent, emptied only once the
+/// driver is connected (a failed connect leaves an earlier file as it was;
+/// a file this run created is removed).
+struct Csv {
+    path: PathBuf,
+    file: Option<std::io::BufWriter<std::fs::File>>,
+    existed: bool,
+}
+
+impl Csv {
+    fn open(path: &std::path::Path) -> std::io::Result<Csv> {
+        let existed = path.exists();
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)?;
+        Ok(Csv {
+            path: path.to_path_buf(),
+            file: Some(std::io::BufWriter::new(file)),
+            existed,
+        })
+    }
+
+    fn start(&mut self) -> std::io::Result<()> {
+        let w = self.file.as_mut().expect("open");
+        // A regular file is emptied; a device (/dev/null) cannot be.
+        if w.get_ref().metadata()?.is_file() {
+            w.get_ref().set_len(0)?;
+        }
+        writeln!(
+            w,
+            "time,x,y,phi,psi,psi_dot,psi_dot_target,I_q,tau,lambda_2,phase"
+        )
+    }
+
+    fn unused(mut self) {
+        self.file = None;
+        if !self.existed {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// The summary of a run that ended before its loop.
+fn early_summary(a: &Args, error: &str) -> serde_json::Value {
+    serde_json::json!({
+        "firmware": null,
+        "control": if a.control == Control::Torque { "torque" } else { "velocity" },
+        "step": a.step,
+        "steps": 0,
+        "end_time": 0.0,
+        "terminated": false,
+        "liftoff_time": null,
+        "loop": null,
+        "frames": null,
+        "error": error,
+    })
+}
+
+fn exit_code(signal: &AtomicUsize, otherwise: i32) -> i32 {
+    match signal.load(Ordering::Relaxed) {
+        0 => otherwise,
+        sig => 128 + sig as i32,
+    }
+}
+
+fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure> {
     check_args(a).map_err(Failure::args)?;
     let p = Params::default();
     let opts = ConnectOptions {
@@ -151,15 +278,8 @@ fn run(a: &Args, signal: &AtomicUsize) -> Result<serde_json::Value, Failure> {
         ..ConnectOptions::default()
     };
     opts.validate().map_err(|e| Failure::args(e.to_string()))?;
-    let fault = |e: String| Failure {
-        message: e,
-        code: 1,
-        summary: None,
-    };
     let mut csv = match &a.csv {
-        Some(p) => Some(std::io::BufWriter::new(
-            std::fs::File::create(p).map_err(|e| Failure::args(format!("{}: {e}", p.display())))?,
-        )),
+        Some(p) => Some(Csv::open(p).map_err(|e| Failure::args(format!("{}: {e}", p.display())))?),
         None => None,
     };
     let log = match &a.can_log {
@@ -169,19 +289,35 @@ fn run(a: &Args, signal: &AtomicUsize) -> Result<serde_json::Value, Failure> {
         ),
         None => None,
     };
-    let filter = (u32::from(a.node) << 21, 0xFF << 21);
-    let bus = SocketBus::open(&a.interface, &[filter])
-        .map_err(|e| fault(format!("{}: {e}", a.interface)))?;
+    // From here on the run has started: every end prints a summary.
+    let early = |csv: Option<Csv>, message: String| {
+        if let Some(c) = csv {
+            c.unused();
+        }
+        Failure {
+            code: exit_code(signal, 1),
+            summary: Some(early_summary(a, &message)),
+            message,
+        }
+    };
+    let mut emulated = None;
+    let bus = match open_bus(a, &mut emulated) {
+        Ok(b) => b,
+        Err(e) => return Err(early(csv, e)),
+    };
     let rt = a.realtime.then(|| {
         let rt = wheelbot_hil::realtime::enable(a.rt_priority);
-        eprintln!("hil-run: {rt}");
+        note!("hil-run: {rt}");
         rt
     });
-    let driver = Tinymovr::connect(Box::new(bus), opts, log).map_err(|e| fault(e.to_string()))?;
+    let driver = match Tinymovr::connect_with_stop(bus, opts, log, Some(signal.clone())) {
+        Ok(d) => d,
+        Err(e) => return Err(early(csv, e.to_string())),
+    };
     let fw = driver.firmware().name;
     let warnings = driver.warnings_at_connect.warnings();
     if !warnings.is_empty() {
-        eprintln!("hil-run: the driver warns at connect: {warnings}");
+        note!("hil-run: the driver warns at connect: {warnings}");
     }
     let profile = match a.reference {
         Ref::VerticalJump => Profile::VerticalJump,
@@ -198,35 +334,46 @@ fn run(a: &Args, signal: &AtomicUsize) -> Result<serde_json::Value, Failure> {
     let reference = cfg.reference.clone();
     let hil_opts = HilOptions {
         max_lateness: a.max_lateness.map(Duration::from_secs_f64),
-        expected_steps: (a.t_end / a.step).ceil() as usize + 1,
+        expected_steps: (a.t_end / a.step).round() as usize + 1,
     };
-    let mut hil =
-        HilPlant::with_options(driver, cfg, hil_opts).map_err(|e| fault(e.to_string()))?;
-    if let Some(w) = &mut csv {
-        writeln!(
-            w,
-            "time,x,y,phi,psi,psi_dot,psi_dot_target,I_q,tau,lambda_2,phase"
-        )
-        .map_err(|e| fault(e.to_string()))?;
+    let mut hil = match HilPlant::with_options(driver, cfg, hil_opts) {
+        Ok(h) => h,
+        Err(e) => return Err(early(csv, e.to_string())),
+    };
+    let mut output_error: Option<String> = None;
+    if let Some(c) = &mut csv {
+        if let Err(e) = c.start() {
+            output_error = Some(format!("csv: {e}"));
+        }
     }
     let mut liftoff = None;
+    // Steps completed (one CSV row each); the loop figures also count a
+    // step that ended the run.
+    let mut done: u64 = 0;
     let steps = (a.t_end / a.step).round() as u64;
+    // An output that failed stops the run (IDLE) and sets the exit code.
+    let mut output_failed = output_error.is_some();
     let result: Result<(), String> = loop {
+        if let Some(e) = output_error.take() {
+            break Err(hil.driver().abort(HilError::Output(e)).to_string());
+        }
         let sig = signal.load(Ordering::Relaxed);
         if sig != 0 {
-            let name = SIGNAL_NAMES
-                .iter()
-                .find(|(n, _)| *n == sig)
-                .map_or("a signal", |(_, s)| s);
-            break Err(hil.driver().abort(HilError::Interrupted(name)).to_string());
+            break Err(hil
+                .driver()
+                .abort(HilError::Interrupted(signal_name(sig)))
+                .to_string());
         }
-        if hil.terminated() || hil.stats.steps >= steps {
+        if hil.terminated() || done >= steps {
             break Ok(());
         }
+        let mut target = None;
         if a.control == Control::Torque {
             // The paper's proportional law on the measured rate.
             let o = hil.outputs();
-            let tau = p.k_p * (reference.value(o.time, 0.0) - o.psi_dot);
+            let r = reference.value(o.time, 0.0);
+            target = Some(r);
+            let tau = p.k_p * (r - o.psi_dot);
             let set = hil.set_inputs(Inputs {
                 tau_cmd: tau,
                 ..Inputs::default()
@@ -241,11 +388,12 @@ fn run(a: &Args, signal: &AtomicUsize) -> Result<serde_json::Value, Failure> {
         if let Err(e) = hil.advance(a.step) {
             break Err(e.to_string());
         }
+        done += 1;
         let o = hil.outputs();
         if liftoff.is_none() && o.jumps > 0 {
             liftoff = Some(o.time);
         }
-        if let Some(w) = &mut csv {
+        if let Some(w) = csv.as_mut().and_then(|c| c.file.as_mut()) {
             let r = writeln!(
                 w,
                 "{},{},{},{},{},{},{},{},{},{},{}",
@@ -255,32 +403,49 @@ fn run(a: &Args, signal: &AtomicUsize) -> Result<serde_json::Value, Failure> {
                 o.phi,
                 o.psi,
                 o.psi_dot,
-                o.psi_dot_target,
+                // Torque mode: the reference the host's law followed.
+                target.unwrap_or(o.psi_dot_target),
                 o.i_q,
                 o.tau,
                 o.lambda_2,
                 o.phase as i32
             );
             if let Err(e) = r {
-                break Err(hil
-                    .driver()
-                    .abort(HilError::Bus(format!("csv: {e}")))
-                    .to_string());
+                output_error = Some(format!("csv: {e}"));
+                output_failed = true;
             }
         }
     };
     hil.driver().close();
-    if let Some(w) = &mut csv {
-        let _ = w.flush();
+    if let Some(w) = csv.as_mut().and_then(|c| c.file.as_mut()) {
+        if let Err(e) = w.flush() {
+            output_error.get_or_insert(format!("csv: {e}"));
+        }
     }
+    // (The driver stopped at the first failed log write; reported here
+    // unless that stop is the run's error already.)
+    if let Some(e) = hil.driver().log_error() {
+        output_failed = true;
+        let e = format!("CAN log: {e}");
+        if !result.as_ref().err().is_some_and(|m| m.contains(&e)) {
+            output_error.get_or_insert(e);
+        }
+    }
+    output_failed |= output_error.is_some();
+    drop(emulated);
     let s = hil.stats.clone();
-    eprintln!("hil-run: loop: {s}");
+    note!("hil-run: loop: {s}");
     let d = hil.driver().stats();
+    let error = match (&result, &output_error) {
+        (Err(e), _) => Some(e.clone()),
+        (Ok(()), Some(o)) => Some(format!("output: {o}")),
+        (Ok(()), None) => None,
+    };
     let summary = serde_json::json!({
         "firmware": fw,
         "control": if a.control == Control::Torque { "torque" } else { "velocity" },
         "step": a.step,
-        "steps": s.steps,
+        "steps": done,
         "end_time": hil.time(),
         "terminated": hil.terminated(),
         "liftoff_time": liftoff,
@@ -291,47 +456,53 @@ fn run(a: &Args, signal: &AtomicUsize) -> Result<serde_json::Value, Failure> {
         "frames": d.frames,
         "stale_replies": d.stale_replies,
         "clamped_setpoints": d.clamped,
-        "error": result.as_ref().err(),
+        "error": error,
     });
-    match result {
-        Ok(()) => Ok(summary),
-        Err(message) => {
-            let sig = signal.load(Ordering::Relaxed);
-            Err(Failure {
-                message,
-                code: if sig != 0 { 128 + sig as i32 } else { 1 },
-                summary: Some(summary),
-            })
-        }
+    match (result, output_error) {
+        (Ok(()), None) => Ok(summary),
+        (Err(message), o) => Err(Failure {
+            message: match o {
+                Some(o) => format!("{message} (and {o})"),
+                None => message,
+            },
+            code: exit_code(signal, if output_failed { EXIT_OUTPUT } else { 1 }),
+            summary: Some(summary),
+        }),
+        (Ok(()), Some(o)) => Err(Failure {
+            message: format!("output: {o}"),
+            code: exit_code(signal, EXIT_OUTPUT),
+            summary: Some(summary),
+        }),
     }
 }
 
 fn main() {
     let a = Args::parse();
     let signal = Arc::new(AtomicUsize::new(0));
-    let seen = Arc::new(AtomicBool::new(false));
-    for (sig, _) in SIGNAL_NAMES {
-        let sig = sig as i32;
-        // A second one ends the process at once; the first asks the loop
-        // to stop (IDLE, flush) at the end of its step.
-        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, seen.clone())
-            .expect("signal handler");
-        signal_hook::flag::register(sig, seen.clone()).expect("signal handler");
+    for sig in SIGNALS {
+        // The first and any later one ask the run to stop (the waits for
+        // replies look every few ms); none ends the process before IDLE,
+        // the log's flush and the summary.
         signal_hook::flag::register_usize(sig, signal.clone(), sig as usize)
             .expect("signal handler");
     }
-    let code = match run(&a, &signal) {
-        Ok(s) => {
-            println!("{s}");
-            0
-        }
-        Err(f) => {
-            if let Some(s) = f.summary {
-                println!("{s}");
-            }
-            eprintln!("hil-run: {}", f.message);
-            f.code
-        }
+    let (summary, code, message) = match run(&a, &signal) {
+        Ok(s) => (Some(s), 0, None),
+        Err(f) => (f.summary, f.code, Some(f.message)),
     };
+    if let Some(m) = &message {
+        note!("hil-run: {m}");
+    }
+    let mut code = code;
+    if let Some(s) = summary {
+        let mut out = std::io::stdout().lock();
+        // A closed pipe is EPIPE here (Rust ignores SIGPIPE), not a panic.
+        if let Err(e) = writeln!(out, "{s}").and_then(|()| out.flush()) {
+            note!("hil-run: stdout: the summary could not be written: {e}");
+            if code == 0 {
+                code = EXIT_OUTPUT;
+            }
+        }
+    }
     std::process::exit(code);
 }

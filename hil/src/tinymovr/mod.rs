@@ -61,8 +61,9 @@ impl Value {
     pub fn decode(ty: Ty, b: &[u8]) -> Result<Value, String> {
         if b.len() != ty.size() {
             return Err(format!(
-                "a {ty:?} takes {} bytes, got {}",
+                "a {ty:?} takes {} byte{}, got {}",
                 ty.size(),
+                if ty.size() == 1 { "" } else { "s" },
                 b.len()
             ));
         }
