@@ -18,7 +18,9 @@
 //! round's requests to the end of the previous round's replies); the
 //! check widens that window ([`WINDOW_FACTOR`], [`WINDOW_MARGIN`]) for an
 //! emulated driver's clock, and refuses a pair of readings that no motion
-//! within the bound joins in any time of the window.
+//! within the bound joins in any time of the window. An impact (a
+//! landing) changes `psi'` at once, by at most [`IMPACT_JUMP`]; it never
+//! moves the position.
 
 use wheelbot::physics::Params;
 
@@ -52,21 +54,27 @@ pub struct Sample {
 pub const WINDOW_FACTOR: f64 = 4.0;
 pub const WINDOW_MARGIN: f64 = 0.03;
 
-/// Whether some motion with `|psi''| <= accel` takes `a` to `b` in `tau`
-/// seconds, within the noise allowed. Over `tau`, the displacement lies
-/// between the two bang-bang profiles: `(v0 + v1) tau / 2 ± (A² tau² −
-/// (v1 − v0)²) / (4 A)`.
+/// The largest change of `psi'` an impact may make at once (rad/s): a
+/// landing changes the hub's velocity and the hoop's spin in an instant,
+/// by at most the landing speed `v` over `l_p` and over `R`; for `v` up to
+/// 2 m/s (a 0.2 m fall) that is 66 rad/s on the paper's robot, taken 3
+/// times.
+pub const IMPACT_JUMP: f64 = 200.0;
+
+/// Whether some motion with `|psi''| <= accel` between impacts takes `a`
+/// to `b` in `tau` seconds, within the noise allowed: the velocity change
+/// at most `accel tau` plus [`IMPACT_JUMP`], the displacement between the
+/// slower and the faster of the two rates held over `tau`, give or take
+/// `accel tau² / 2` (impacts change velocities, never the position).
 fn feasible(a: Sample, b: Sample, tau: f64, accel: f64) -> bool {
     let dv = (b.psi_dot - a.psi_dot).abs();
-    if dv > accel * tau + 2.0 * VELOCITY_NOISE {
+    if dv > accel * tau + IMPACT_JUMP + 2.0 * VELOCITY_NOISE {
         return false;
     }
-    let dv = (dv - 2.0 * VELOCITY_NOISE).max(0.0);
-    let spread = ((accel * tau).powi(2) - dv * dv).max(0.0) / (4.0 * accel);
-    let mid = (a.psi_dot + b.psi_dot) * tau / 2.0;
-    let tol = POSITION_NOISE + VELOCITY_NOISE * tau;
+    let (slow, fast) = (a.psi_dot.min(b.psi_dot), a.psi_dot.max(b.psi_dot));
+    let swing = accel * tau * tau / 2.0 + POSITION_NOISE + VELOCITY_NOISE * tau;
     let d = b.psi - a.psi;
-    (mid - spread - tol..=mid + spread + tol).contains(&d)
+    (slow * tau - swing..=fast * tau + swing).contains(&d)
 }
 
 /// `Err(why)` if no motion with at most `accel` (rad/s²) takes `a` to `b`
@@ -117,9 +125,9 @@ mod tests {
         let e = check(s(0.0, -0.4), s(0.0004, 767.0), 0.5e-3, 1.5e-3, a).unwrap_err();
         assert!(e.contains("no motion"), "{e}");
         // A constant absurd rate with the position standing still.
-        check(s(0.0, 300.0), s(0.0, 300.0), 8e-3, 10e-3, a).unwrap_err();
-        // A position that jumps a turn while the rate is small.
-        assert!(check(s(0.0, 1.0), s(6.3, 1.0), 0.5e-3, 1.5e-3, a).is_err());
+        check(s(0.0, 300.0), s(0.0, 300.0), 0.5e-3, 1.5e-3, a).unwrap_err();
+        // A position that jumps three turns while the rate is small.
+        assert!(check(s(0.0, 1.0), s(20.0, 1.0), 0.5e-3, 1.5e-3, a).is_err());
     }
 
     #[test]
@@ -140,5 +148,8 @@ mod tests {
         // Full torque from rest for 10 ms, seen within 3 ms.
         let (acc, t) = (2000.0, 10e-3);
         check(s(0.0, 0.0), s(acc * t * t / 2.0, acc * t), 1e-3, 3e-3, a).unwrap();
+        // A landing seen by the emulated driver in the tests: -60 rad/s
+        // within about a millisecond.
+        check(s(0.0, 194.736), s(0.1886, 134.918), 0.9e-3, 1.9e-3, a).unwrap();
     }
 }

@@ -299,7 +299,8 @@ impl Tinymovr {
             return Err(HilError::Busy { mode });
         }
         let psi_dot = ticks_to_rad(vel.as_f64());
-        if !(psi_dot.abs() <= AT_REST_PSI_DOT) {
+        // (A NaN is not rest either.)
+        if psi_dot.is_nan() || psi_dot.abs() > AT_REST_PSI_DOT {
             return Err(HilError::NotAtRest { psi_dot });
         }
         let flags = self.read_flags()?;

@@ -91,6 +91,14 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_short_reply_says_how_many_bytes_in_good_english() {
+        let e = Value::decode(Ty::U8, &[]).unwrap_err();
+        assert_eq!(e, "a U8 takes 1 byte, got 0");
+        let e = Value::decode(Ty::F32, &[1, 2, 3]).unwrap_err();
+        assert_eq!(e, "a F32 takes 4 bytes, got 3");
+    }
+
+    #[test]
     fn id_layout_matches_the_protocol() {
         // Node 1, hash byte 0x2e, endpoint 27 (velocity setpoint on 3.1.x).
         assert_eq!(frame_id(1, 0x2e, 27), 0x0022_E01B);
