@@ -266,7 +266,7 @@ impl fmt::Display for HilError {
             HilError::BadMeasurement { endpoint, value, why } => {
                 write!(f, "the driver's `{endpoint}` reads {value}: {why}")
             }
-            HilError::BadSetpoint(e) => write!(f, "set-point refused (nothing sent): {e}"),
+            HilError::BadSetpoint(e) => write!(f, "set-point refused (not sent): {e}"),
             HilError::BadOption(e) => write!(f, "bad HIL setting: {e}"),
             HilError::FellBehind { time, late, bound } => write!(
                 f,

@@ -168,6 +168,31 @@ def test_sigterm_sends_idle_flushes_the_log_and_exits_143(emulator, tmp_path):
     signal_test(emulator, tmp_path, signal.SIGTERM, 143, "SIGTERM")
 
 
+def test_a_signal_ends_the_wait_for_a_silent_driver_at_once(emulator, tmp_path):
+    # The red team's (issue 10): a driver silent from 1 s on and a host
+    # that would wait 50 s for it (0.5 s timeouts, 100 in a row; the
+    # watchdog above that). SIGTERM used to wait for the whole 50 s; the
+    # wait on the socket now looks at the stop request every 5 ms.
+    emu = emulator("--tick", "0.001", "--silent-after", "1.0")
+    p, log = hil_popen(tmp_path, "--step", "0.01", "--watchdog", "60", "--reply-timeout", "0.5",
+                       "--max-missed", "100", "--max-lateness", "0.9")
+    time.sleep(3.0)
+    assert p.poll() is None, p.communicate()
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGTERM)
+    out, err_host = p.communicate(timeout=60)
+    took = time.monotonic() - t0
+    emu.stop()
+    assert p.returncode == 143, (p.returncode, err_host)
+    msg = last_line(err_host)
+    assert "interrupted by SIGTERM" in msg and "the driver was sent to IDLE" in msg, msg
+    assert json.loads(out)["error"].startswith("interrupted by SIGTERM")
+    msgs = list(can.CanutilsLogReader(str(log)))
+    assert msgs[-1].is_remote_frame and (msgs[-1].arbitration_id & 0xFFF) == 43, msgs[-1]
+    assert took < 0.2 + STALL, took
+    fault_row("SIGTERM while the host waits for a silent driver (0.5 s x 100)", msg, took)
+
+
 def test_sigkill_is_caught_by_the_driver_s_watchdog(emulator, tmp_path):
     emu = emulator("--tick", "0.001")
     p, _ = hil_popen(tmp_path, "--step", str(STEP), "--watchdog", str(WATCHDOG), "--max-lateness", "0.9")
