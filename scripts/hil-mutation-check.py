@@ -41,6 +41,28 @@ M = [
  ("time i*h", "hil/src/plant.rs",
   "        self.base + self.n as f64 * self.h", "        (0..self.n).fold(self.base, |t, _| t + self.h)",
   "host_faults", "switches_on_the_step"),
+ # The red team's findings (issue 10, second round).
+ ("missed reads within the watchdog", "hil/src/driver.rs",
+  "        if blind > wd * (1.0 + 1e-9) {", "        if false && blind > wd * (1.0 + 1e-9) {",
+  "link_faults", "options_that_would_hold"),
+ ("no frame after a watchdog of unanswered requests", "hil/src/driver.rs",
+  "            if blind >= self.watchdog() {", "            if false && blind >= self.watchdog() {",
+  "link_faults", "hears_nothing"),
+ ("reads before writes", "hil/src/driver.rs",
+  "        if state == STATE_CL_CONTROL {\n            return Err(HilError::Busy", "        if false && state == STATE_CL_CONTROL {\n            return Err(HilError::Busy",
+  "link_faults", "connect_reads_before_it_writes"),
+ ("consistent readings", "hil/src/plant.rs",
+  "        self.check_consistent(&m, round).map_err(Self::hw)?;", "        let _ = &round;",
+  "link_faults", "position_does_not_follow"),
+ ("waits in slices", "hil/src/driver.rs",
+  "                    .recv(left.min(WAIT_SLICE))", "                    .recv(left)",
+  "hil_run_cli", "a_signal_ends_a_wait"),
+ ("steps done, not steps tried", "hil/src/bin/hil_run.rs",
+  "        \"steps\": done,", "        \"steps\": s.steps,",
+  "hil_run_cli", "the_summary_counts"),
+ ("lateness bound checked with the arguments", "hil/src/bin/hil_run.rs",
+  "        within(\"max-lateness\", m, 1e-4, a.watchdog)", "        within(\"max-lateness\", m, 0.0, 1e9)",
+  "hil_run_cli", "bad_settings"),
 ]
 only = sys.argv[1:]
 failed_to_fail = []
