@@ -26,7 +26,7 @@ use wheelbot::physics::Params;
 
 /// How many times the physical bound the check allows: the estimates come
 /// from the driver's observer, which may overshoot in a transient.
-pub const SLACK: f64 = 4.0;
+pub const SLACK: f64 = 2.0;
 /// Estimate noise allowed on the velocity (rad/s) and the position (rad).
 pub const VELOCITY_NOISE: f64 = 5.0;
 pub const POSITION_NOISE: f64 = 0.05;
@@ -51,8 +51,8 @@ pub struct Sample {
 /// factor and margin: an emulated driver (a thread or a process on the
 /// same machine) that was not scheduled for a while catches up on its own
 /// clock in a burst. A real driver's samples are within `t_lo..=t_hi`.
-pub const WINDOW_FACTOR: f64 = 4.0;
-pub const WINDOW_MARGIN: f64 = 0.03;
+pub const WINDOW_FACTOR: f64 = 2.0;
+pub const WINDOW_MARGIN: f64 = 0.02;
 
 /// The largest change of `psi'` an impact may make at once (rad/s): a
 /// landing changes the hub's velocity and the hoop's spin in an instant,
@@ -113,9 +113,9 @@ mod tests {
     fn the_bound_is_generous_but_not_absurd() {
         let p = Params::default();
         let a = max_acceleration(&p, p.tau_max / p.k_t);
-        // The paper's torque on the paper's bodies: ~2e3 rad/s²; 4 times
-        // it with the trip current's margin.
-        assert!((5e3..5e4).contains(&a), "{a}");
+        // The paper's torque on the paper's bodies: ~1.9e3 rad/s²; the
+        // trip current's, twice: ~5e3.
+        assert!((3e3..3e4).contains(&a), "{a}");
     }
 
     #[test]

@@ -214,6 +214,13 @@ fn connect_reads_before_it_writes_and_leaves_a_busy_or_turning_driver_alone() {
 
 #[test]
 fn a_velocity_that_the_position_does_not_follow_is_a_fault() {
+    // At 1 kHz and at 100 Hz (the red team's step; a longer step gives
+    // the check a longer time to allow).
+    velocity_the_position_does_not_follow(1e-3);
+    velocity_the_position_does_not_follow(1e-2);
+}
+
+fn velocity_the_position_does_not_follow(h: f64) {
     let _one = serial();
     // The red team's reading: 767 rad/s, under twice the 400 rad/s limit,
     // from rest in one step, the position standing still.
@@ -225,7 +232,7 @@ fn a_velocity_that_the_position_does_not_follow_is_a_fault() {
     let mut hil = HilPlant::with_options(driver, vertical_jump(), lenient()).unwrap();
     let mut err = None;
     while hil.time() < 1.0 {
-        if let Err(e) = hil.advance(1e-3) {
+        if let Err(e) = hil.advance(h) {
             err = Some(e.to_string());
             break;
         }
@@ -248,7 +255,7 @@ fn a_velocity_that_the_position_does_not_follow_is_a_fault() {
             .map(|i| i.time - t)
     });
     fault_row(
-        "velocity 767 rad/s from rest in one step, the position still",
+        &format!("velocity 767 rad/s from rest in one step of {h} s, the position still"),
         &err,
         to_idle,
     );
