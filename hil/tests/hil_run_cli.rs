@@ -20,6 +20,18 @@ fn hil_run(args: &[&str]) -> (i32, String) {
     )
 }
 
+/// For runs meant to end well: this shared machine stalls now and then
+/// for up to ~100 ms (a CPU quota), which a 0.1 s watchdog would not
+/// survive.
+const LENIENT: [&str; 6] = [
+    "--watchdog",
+    "1",
+    "--reply-timeout",
+    "0.1",
+    "--max-missed",
+    "5",
+];
+
 /// hil-run with `args` (the interface among them).
 fn run_with(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hil-run"))
@@ -236,7 +248,13 @@ fn a_signal_ends_a_wait_for_replies_at_once() {
         "{err}"
     );
     let s = summary(out.as_bytes());
-    assert!(s["error"].as_str().unwrap().contains("SIGTERM"), "{s}");
+    assert!(
+        s["error"]
+            .as_str()
+            .unwrap()
+            .starts_with("interrupted by SIGTERM"),
+        "{s}"
+    );
     // The log ends with IDLE (RTR on endpoint Idle of firmware 3.1.x).
     let text = std::fs::read_to_string(&log).unwrap();
     assert!(text.lines().count() > 10, "{text}");
@@ -365,7 +383,7 @@ fn csv_rows(path: &std::path::Path) -> Vec<Vec<f64>> {
 #[test]
 fn torque_mode_writes_the_reference_it_follows() {
     let csv = tmp("torque.csv");
-    let out = run_with(&[
+    let mut a = vec![
         "--interface",
         "emulated",
         "--control",
@@ -376,7 +394,9 @@ fn torque_mode_writes_the_reference_it_follows() {
         "0.5",
         "--csv",
         csv.to_str().unwrap(),
-    ]);
+    ];
+    a.extend(LENIENT);
+    let out = run_with(&a);
     assert_eq!(
         out.status.code(),
         Some(0),
@@ -397,7 +417,7 @@ fn torque_mode_writes_the_reference_it_follows() {
 fn the_summary_counts_the_steps_the_csv_has() {
     // A run that ends at t-end, and one that ends on a fault.
     let csv = tmp("steps.csv");
-    let out = run_with(&[
+    let mut a = vec![
         "--interface",
         "emulated",
         "--step",
@@ -406,8 +426,11 @@ fn the_summary_counts_the_steps_the_csv_has() {
         "0.05",
         "--csv",
         csv.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(0));
+    ];
+    a.extend(LENIENT);
+    let out = run_with(&a);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
     let s = summary(&out.stdout);
     assert_eq!(s["steps"], 10);
     assert_eq!(s["end_time"], 0.05);

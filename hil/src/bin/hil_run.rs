@@ -386,7 +386,15 @@ fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure
             }
         }
         if let Err(e) = hil.advance(a.step) {
-            break Err(e.to_string());
+            let m = e.to_string();
+            // A signal seen inside the step (a wait for replies) reads as
+            // one seen between steps: "interrupted by SIGINT; ...".
+            if signal.load(Ordering::Relaxed) != 0 {
+                if let Some(rest) = m.strip_prefix("hardware: ") {
+                    break Err(rest.to_string());
+                }
+            }
+            break Err(m);
         }
         done += 1;
         let o = hil.outputs();
