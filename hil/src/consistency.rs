@@ -14,9 +14,7 @@
 //! (the two bodies in the air, `mu` their reduced mass); the check allows
 //! [`SLACK`] times that. The samples of two rounds are taken at most
 //! `t_hi` apart (the end of one round's replies to the start of the
-//! previous round's requests) and at least `t_lo` (the start of this
-//! round's requests to the end of the previous round's replies); the
-//! check widens that window ([`WINDOW_FACTOR`], [`WINDOW_MARGIN`]) for an
+//! previous round's requests); the check widens that window ([`WINDOW_FACTOR`], [`WINDOW_MARGIN`]) for an
 //! emulated driver's clock, and refuses a pair of readings that no motion
 //! within the bound joins in any time of the window. An impact (a
 //! landing) changes `psi'` at once, by at most [`IMPACT_JUMP`]; it never
@@ -78,10 +76,15 @@ fn feasible(a: Sample, b: Sample, tau: f64, accel: f64) -> bool {
 }
 
 /// `Err(why)` if no motion with at most `accel` (rad/s²) takes `a` to `b`
-/// in a time between `t_lo` and `WINDOW_FACTOR t_hi + WINDOW_MARGIN`
-/// (tried on a grid of 256 times).
-pub fn check(a: Sample, b: Sample, t_lo: f64, t_hi: f64, accel: f64) -> Result<(), String> {
-    let (lo, hi) = (t_lo.max(0.0), WINDOW_FACTOR * t_hi + WINDOW_MARGIN);
+/// in a time up to `WINDOW_FACTOR t_hi + WINDOW_MARGIN` (tried on a grid
+/// of 256 times). `t_lo` is not used as a lower bound: the estimates of
+/// one round need not be sampled together (a reply held up in the
+/// driver, a re-request answered later than the first one), so two
+/// rounds' samples may be closer than their rounds are. A position that
+/// stands still under a steady high velocity is therefore not caught
+/// here (the range checks and the state read remain).
+pub fn check(a: Sample, b: Sample, _t_lo: f64, t_hi: f64, accel: f64) -> Result<(), String> {
+    let (lo, hi) = (0.0, WINDOW_FACTOR * t_hi + WINDOW_MARGIN);
     const N: usize = 256;
     let possible = (0..=N).any(|i| {
         let tau = lo + (hi - lo) * i as f64 / N as f64;
@@ -124,8 +127,12 @@ mod tests {
         // The red team's reading: -0.4 -> 767 rad/s in one step.
         let e = check(s(0.0, -0.4), s(0.0004, 767.0), 0.5e-3, 1.5e-3, a).unwrap_err();
         assert!(e.contains("no motion"), "{e}");
-        // A constant absurd rate with the position standing still.
-        check(s(0.0, 300.0), s(0.0, 300.0), 0.5e-3, 1.5e-3, a).unwrap_err();
+        // (A constant rate with the position standing still is not
+        // caught: the samples may be closer than the rounds.)
+        check(s(0.0, 300.0), s(0.0, 300.0), 0.5e-3, 1.5e-3, a).unwrap();
+        // The UML run with a late reply: 96 -> 104 rad/s, 0.1956 rad, the
+        // rounds 4.4 ms apart at least.
+        check(s(0.0, 96.182), s(0.1956, 104.172), 4.4e-3, 31.3e-3, a).unwrap();
         // A position that jumps three turns while the rate is small.
         assert!(check(s(0.0, 1.0), s(20.0, 1.0), 0.5e-3, 1.5e-3, a).is_err());
     }

@@ -163,7 +163,11 @@ def test_an_unknown_protocol_hash_is_refused(emulator, tmp_path):
 def test_an_error_bit_set_by_the_driver_stops_the_run(emulator, tmp_path):
     emulator("--error-after", "1.0")
     r, _, _, _ = hil_run(tmp_path, *PACE)
-    assert r.returncode == 1 and "errors UNDERVOLTAGE" in r.stderr and "sent to IDLE" in r.stderr, r.stderr
+    # In the run: IDLE. On a loaded host UML may take longer than 1 s to
+    # connect: then the error is latched at connect, where nothing but
+    # reads has been sent, and the host says so (it sends nothing more).
+    assert r.returncode == 1 and "errors UNDERVOLTAGE" in r.stderr, r.stderr
+    assert "sent to IDLE" in r.stderr or "nothing but reads was sent" in r.stderr, r.stderr
 
 
 def test_the_fmu_with_the_driver_in_the_loop(emulator, tmp_path):

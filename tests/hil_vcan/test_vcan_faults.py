@@ -169,14 +169,16 @@ def test_sigterm_sends_idle_flushes_the_log_and_exits_143(emulator, tmp_path):
 
 
 def test_a_signal_ends_the_wait_for_a_silent_driver_at_once(emulator, tmp_path):
-    # The red team's (issue 10): a driver silent from 1 s on and a host
+    # The red team's (issue 10): a driver silent from 3 s on and a host
     # that would wait 50 s for it (0.5 s timeouts, 100 in a row; the
     # watchdog above that). SIGTERM used to wait for the whole 50 s; the
     # wait on the socket now looks at the stop request every 5 ms.
-    emu = emulator("--tick", "0.001", "--silent-after", "1.0")
+    # (Silent from 3 s: hil-run takes up to a second or two to connect in
+    # UML on a loaded host.)
+    emu = emulator("--tick", "0.001", "--silent-after", "3.0")
     p, log = hil_popen(tmp_path, "--step", "0.01", "--watchdog", "60", "--reply-timeout", "0.5",
                        "--max-missed", "100", "--max-lateness", "0.9")
-    time.sleep(3.0)
+    time.sleep(6.0)
     assert p.poll() is None, p.communicate()
     t0 = time.monotonic()
     p.send_signal(signal.SIGTERM)
