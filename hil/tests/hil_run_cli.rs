@@ -313,6 +313,7 @@ fn unwritable_outputs_are_errors() {
             "--t-end",
             "0.5",
         ];
+        a.extend(LENIENT);
         a.extend(args);
         run_with(&a)
     };
@@ -344,20 +345,23 @@ fn unwritable_outputs_are_errors() {
             "--t-end",
             "0.05",
         ])
+        .args(LENIENT)
         .stdout(std::fs::File::create("/dev/full").unwrap())
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
     assert!(err.contains("stdout") && !err.contains("panicked"), "{err}");
-    let mut child = spawn(&[
+    let mut a = vec![
         "--interface",
         "emulated",
         "--step",
         "0.005",
         "--t-end",
         "0.05",
-    ]);
+    ];
+    a.extend(LENIENT);
+    let mut child = spawn(&a);
     drop(child.stdout.take());
     let st = child.wait().unwrap();
     let mut err = String::new();
@@ -459,7 +463,9 @@ fn the_summary_counts_the_steps_the_csv_has() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(700));
+    // (Well into the loop: connect takes a few hundred ms on this loaded
+    // machine.)
+    std::thread::sleep(Duration::from_millis(1500));
     kill(&child, libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(80));
     kill(&child, libc::SIGCONT);
@@ -473,7 +479,12 @@ fn the_summary_counts_the_steps_the_csv_has() {
         .unwrap()
         .read_to_string(&mut err)
         .unwrap();
-    assert_eq!(st.code(), Some(1), "{err}");
+    assert_eq!(
+        st.code(),
+        Some(1),
+        "{err} {}",
+        String::from_utf8_lossy(&out)
+    );
     assert!(err.contains("fell behind"), "{err}");
     let s = summary(&out);
     assert_eq!(
