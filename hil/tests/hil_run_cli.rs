@@ -144,6 +144,12 @@ fn every_run_that_started_prints_a_summary() {
     assert_eq!(out.status.code(), Some(1));
     let s = summary(&out.stdout);
     assert!(s["error"].as_str().unwrap().contains("no-such-can9"), "{s}");
+    // The fields of every summary, null where the run never got.
+    for k in [
+        "firmware", "steps", "end_time", "loop", "frames", "realtime",
+    ] {
+        assert!(s.get(k).is_some(), "{k}: {s}");
+    }
     // A driver that does not answer the hash read.
     let out = run_with(&[
         "--interface",

@@ -242,7 +242,8 @@ impl Csv {
     }
 }
 
-/// The summary of a run that ended before its loop.
+/// The summary of a run that ended before its loop: the same fields as at
+/// the end of a loop, `null` where it never got.
 fn early_summary(a: &Args, error: &str) -> serde_json::Value {
     serde_json::json!({
         "firmware": null,
@@ -253,7 +254,12 @@ fn early_summary(a: &Args, error: &str) -> serde_json::Value {
         "terminated": false,
         "liftoff_time": null,
         "loop": null,
+        "missed_deadlines": null,
+        "max_lateness": null,
+        "realtime": null,
         "frames": null,
+        "stale_replies": null,
+        "clamped_setpoints": null,
         "error": error,
     })
 }
