@@ -244,7 +244,10 @@ fn a_signal_ends_a_wait_for_replies_at_once() {
     let mut args = SILENT_MID_RUN.to_vec();
     args.extend(["--can-log", log.to_str().unwrap()]);
     let child = spawn(&args);
-    std::thread::sleep(Duration::from_millis(1500));
+    // Half way through a 1 s wait (the driver is silent from 0.5 s: the
+    // waits end near 1.5 s and 2.5 s): a host that looked at the signal
+    // only between waits would take 0.5 s.
+    std::thread::sleep(Duration::from_millis(2000));
     kill(&child, libc::SIGTERM);
     let (code, out, err, took) = wait(child, Duration::from_secs(10));
     assert_eq!(code, Some(143), "{err}");
@@ -272,7 +275,10 @@ fn a_second_signal_still_gets_idle_the_log_and_the_summary() {
     let mut args = SILENT_MID_RUN.to_vec();
     args.extend(["--can-log", log.to_str().unwrap()]);
     let child = spawn(&args);
-    std::thread::sleep(Duration::from_millis(1500));
+    // Half way through a 1 s wait (the driver is silent from 0.5 s: the
+    // waits end near 1.5 s and 2.5 s): a host that looked at the signal
+    // only between waits would take 0.5 s.
+    std::thread::sleep(Duration::from_millis(2000));
     kill(&child, libc::SIGINT);
     kill(&child, libc::SIGINT);
     let (code, out, err, took) = wait(child, Duration::from_secs(10));
