@@ -61,8 +61,9 @@ impl Value {
     pub fn decode(ty: Ty, b: &[u8]) -> Result<Value, String> {
         if b.len() != ty.size() {
             return Err(format!(
-                "a {ty:?} takes {} bytes, got {}",
+                "a {ty:?} takes {} byte{}, got {}",
                 ty.size(),
+                if ty.size() == 1 { "" } else { "s" },
                 b.len()
             ));
         }
@@ -88,6 +89,14 @@ impl Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_short_reply_says_how_many_bytes_in_good_english() {
+        let e = Value::decode(Ty::U8, &[]).unwrap_err();
+        assert_eq!(e, "a U8 takes 1 byte, got 0");
+        let e = Value::decode(Ty::F32, &[1, 2, 3]).unwrap_err();
+        assert_eq!(e, "a F32 takes 4 bytes, got 3");
+    }
 
     #[test]
     fn id_layout_matches_the_protocol() {
