@@ -45,6 +45,8 @@ fn state_of(o: &Outputs) -> State {
 fn trace(cfg: Config, t_end: f64) -> Vec<(Option<EventKind>, Outputs)> {
     let mut st = Stepper::new(cfg).unwrap();
     let mut out = vec![(None, st.outputs())];
+    // Events at the start (a frictionless floor slides from t = 0).
+    out.extend(st.new_events().iter().map(|e| (Some(e.kind), e.outputs)));
     for i in 1..=(t_end * 1e3).round() as u64 {
         st.advance(i as f64 * 1e-3 - st.time()).unwrap();
         out.extend(st.new_events().iter().map(|e| (Some(e.kind), e.outputs)));
@@ -386,4 +388,89 @@ fn bounces_end_in_contact() {
 
 fn count_kind(events: &[wheelbot::sim::Event], kind: EventKind) -> usize {
     events.iter().filter(|e| e.kind == kind).count()
+}
+
+/// Red team: after a bounce the controller's saturation was not decided
+/// again, so the torque went past `tau_max` (up to 17 times it) until the
+/// next switch. The limit holds at every row, events included.
+#[test]
+fn the_torque_limit_holds_through_impacts() {
+    for profile in [Profile::VerticalJump, Profile::HorizontalJump] {
+        let cfg = full(profile, 1e-9);
+        let tmax = cfg.params.tau_max;
+        let tr = trace(cfg, 8.0);
+        assert!(count(&tr, EventKind::Bounce) >= 2);
+        for (kind, o) in &tr {
+            assert!(
+                o.tau.abs() <= tmax * (1.0 + 1e-12),
+                "{profile:?} t = {} ({kind:?}): tau = {}",
+                o.time,
+                o.tau
+            );
+        }
+    }
+}
+
+/// Red team: a touchdown (a rebound too slow to fly) zeroed y' alone,
+/// leaving the pendulum's share of the impulse out, and could create
+/// energy that the balance then showed. Now it is a plastic impact: the
+/// energy never grows at a landing, and the balance holds through many.
+#[test]
+fn a_touchdown_never_creates_energy() {
+    let mut cfg = full(Profile::VerticalJump, 1e-11);
+    cfg.params.m_p = 0.3;
+    cfg.params.v_bounce = 0.1;
+    let tr = trace(cfg, 8.0);
+    let mut touchdowns = 0;
+    for w in tr.windows(2) {
+        if let (Some(EventKind::Landing), Some(EventKind::Touchdown)) = (w[0].0, w[1].0) {
+            touchdowns += 1;
+            assert!(
+                w[1].1.energy <= w[0].1.energy + 1e-12,
+                "t = {}: energy {} -> {}",
+                w[0].1.time,
+                w[0].1.energy,
+                w[1].1.energy
+            );
+        }
+    }
+    assert!(touchdowns >= 1, "the case has touchdowns");
+    let e0 = tr[0].1.energy_balance();
+    let worst = tr
+        .iter()
+        .map(|e| (e.1.energy_balance() - e0).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-7, "energy balance drifts by {worst:e} J");
+}
+
+/// Red team: with `mu = 0` the hoop "rolled" for 5 s on a frictionless
+/// floor, carrying a friction force, because the stick-slip switching
+/// functions start at exactly zero there. A frictionless floor holds no
+/// friction: the hoop slides from the start and lambda_1 is zero in
+/// contact.
+#[test]
+fn a_frictionless_floor_carries_no_friction() {
+    let mut cfg = full(Profile::VerticalJump, 1e-9);
+    cfg.params.mu = 0.0;
+    let tr = trace(cfg, 5.5);
+    let first_slip = tr
+        .iter()
+        .find(|e| e.0 == Some(EventKind::SlipStart))
+        .expect("slides");
+    assert!(
+        first_slip.1.time < 1e-3,
+        "slides from t = {}",
+        first_slip.1.time
+    );
+    for (_, o) in &tr {
+        if o.phase != Phase::Flight {
+            assert_eq!(o.phase, Phase::Slipping, "t = {}", o.time);
+            assert!(
+                o.lambda_1.abs() < 1e-12,
+                "t = {}: lambda_1 = {}",
+                o.time,
+                o.lambda_1
+            );
+        }
+    }
 }

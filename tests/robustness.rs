@@ -143,3 +143,21 @@ fn integrator_settings_have_ranges() {
         assert_eq!(cfg.validate().unwrap_err().field, field);
     }
 }
+
+/// Red team: the CLI's run ignored an incomplete `advance` (the step
+/// budget spent) and went on silently from the wrong time, so that
+/// `max_steps` seemed to have no effect. It is now an error naming the
+/// budget and the time.
+#[test]
+fn a_run_that_spends_its_step_budget_says_so() {
+    let mut cfg = wheelbot::sim::Config {
+        reference: wheelbot::control::Reference::Profile(wheelbot::control::Profile::VerticalJump),
+        max_steps: 1000,
+        ..wheelbot::sim::Config::default()
+    };
+    cfg.params.i_o = 1e-12;
+    let e = wheelbot::cli::run::run(cfg, 1e-3, 5.2)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("max_steps = 1000"), "{e}");
+}

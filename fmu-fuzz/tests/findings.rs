@@ -243,6 +243,11 @@ fn freeing_instances_frees_their_states() {
             cycle();
         }
         let grown = rss().saturating_sub(before);
+        eprintln!(
+            "10^5 instantiate / 2 orphaned states / free cycles: RSS {} kB -> {} kB",
+            before >> 10,
+            (before + grown) >> 10
+        );
         assert!(
             grown < 8 << 20,
             "resident memory grew by {} kB over 10^5 cycles",

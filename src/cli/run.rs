@@ -114,6 +114,14 @@ pub fn run(cfg: Config, dt: f64, t_end: f64) -> Result<Run, RunError> {
         if adv.terminated {
             break;
         }
+        if !adv.complete {
+            // The step budget ran out: the run cannot go on honestly from
+            // a time that is not the one asked for.
+            return Err(RunError::Step(StepError::Budget {
+                t: st.time(),
+                max_steps: st.config().max_steps,
+            }));
+        }
         rows.push(Row {
             outputs: st.outputs(),
             event: None,

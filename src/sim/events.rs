@@ -82,6 +82,12 @@ pub enum StepError {
         what: String,
         t: f64,
     },
+    /// A run that needs every step complete (`Stepper::run_until`, the
+    /// CLI) spent `max_steps` attempts in one `advance` and stopped at `t`.
+    Budget {
+        t: f64,
+        max_steps: u64,
+    },
 }
 
 impl fmt::Display for StepError {
@@ -95,6 +101,11 @@ impl fmt::Display for StepError {
                 "communication step {h} s is too small to move the clock from t = {t} s"
             ),
             StepError::BadInput(n, v) => write!(f, "input `{n}` must be finite, got {v}"),
+            StepError::Budget { t, max_steps } => write!(
+                f,
+                "max_steps = {max_steps} integrator steps ran out at t = {t} s (dynamics too \
+                 stiff for these parameters, or raise max_steps)"
+            ),
             StepError::Terminated(t) => write!(f, "the run ended at the landing at t = {t} s"),
             StepError::StepSizeUnderflow(t) => write!(f, "step size underflow at t = {t} s"),
             StepError::NonFinite { quantity, t } => {

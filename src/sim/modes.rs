@@ -163,6 +163,16 @@ impl Stepper {
                 Contact::Rolling => {
                     if self.switch_value(Switch::Liftoff, mode, seg, t, &y) <= 0.0 {
                         self.lift_off();
+                    } else if self.full() && self.cfg.params.mu == 0.0 {
+                        // A frictionless floor holds no rolling: the stick
+                        // cone is the single point lambda_1 = 0, whose
+                        // switching functions start at zero and would never
+                        // be seen to cross it. The hoop slides from the
+                        // start (which way only names the mode: the
+                        // friction is zero both ways).
+                        let tau = self.torque(mode, seg, t, &y);
+                        let forward = dynamics::rolling(&self.cfg.params, &y, tau).lambda_1 >= 0.0;
+                        self.start_slip(forward, seg)?;
                     } else if self.full()
                         && self.switch_value(Switch::SlipForward, mode, seg, t, &y) < 0.0
                     {
@@ -326,9 +336,23 @@ impl Stepper {
                 what: e.to_string(),
                 t: self.cur.t,
             })?;
+        let bounce = r.v_n > p.v_bounce;
+        // Too slow to fly: the impact is completed as a plastic one
+        // (e_n = 0, compression only), so the normal velocity ends at zero
+        // through the impulse itself and every velocity stays consistent
+        // with it (zeroing y' alone would leave the pendulum's share and
+        // could create energy).
+        let r = if bounce {
+            r
+        } else {
+            impact::impact(w, v_t, y[ix::Y_D], p.mu, 0.0).map_err(|e| StepError::Contact {
+                what: e.to_string(),
+                t: self.cur.t,
+            })?
+        };
         let mut y1 = impact::apply_impulse(&p, &y, r.p_t, r.p_n);
         y1[ix::Y] = 0.0;
-        let kind = if r.v_n > p.v_bounce {
+        let kind = if bounce {
             self.cur.mode.contact = Contact::Flight;
             // The rebound leaves upward at v_n > v_bounce > 0: the hoop is
             // above the ground from the first instant (unlike a no-slip
@@ -338,8 +362,7 @@ impl Stepper {
             self.cur.counters.jumps += 1;
             EventKind::Bounce
         } else {
-            // Too slow to fly: the rest of the normal velocity goes with
-            // the impact (and is counted in its loss).
+            // v_n is zero to rounding after the plastic impact: make it so.
             y1[ix::Y_D] = 0.0;
             self.cur.mode.contact = if r.stuck_at_end {
                 y1[ix::X_D] = p.r * y1[ix::PHI_D];
@@ -358,6 +381,12 @@ impl Stepper {
         let loss = dynamics::energy(&p, &y) - dynamics::energy(&p, &y1);
         self.cur.counters.impact_loss += loss.max(0.0);
         self.cur.y = y1;
+        // The impulse changed the rates, so the controller's demand jumped:
+        // its saturation must be decided again (the torque limit holds
+        // through an impact).
+        let (seg, _) = self.segment(self.cur.t);
+        let u = self.demand(seg, self.cur.t, &self.cur.y);
+        self.cur.mode.sat = Saturation::of(u, p.tau_max);
         self.record(kind);
         Ok(())
     }

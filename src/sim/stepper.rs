@@ -279,7 +279,10 @@ impl Stepper {
             let a = self.advance(next - self.t_comm)?;
             events.extend_from_slice(self.new_events());
             if !a.complete {
-                return Err(StepError::StepTooSmall { h, t: self.t_comm });
+                return Err(StepError::Budget {
+                    t: self.t_comm,
+                    max_steps: self.cfg.max_steps,
+                });
             }
         }
         Ok(events)
