@@ -124,10 +124,8 @@ fn reference_of(code: i32) -> Reference {
 }
 
 fn control_of(code: i32) -> ControlMode {
-    match code {
-        0 => ControlMode::Torque,
-        _ => ControlMode::Proportional,
-    }
+    // The table's range (0..=2) is enforced by the setter.
+    ControlMode::from_code(code).unwrap_or(ControlMode::Proportional)
 }
 
 fn lookup(vr: u32, ty: VarType) -> Res<&'static Variable> {

@@ -127,6 +127,10 @@ fn write_units(w: &mut Writer<Vec<u8>>) -> io::Result<()> {
                     .zip(u.exponents)
                     .filter(|(_, e)| *e != 0)
                     .map(|(n, e)| (n.to_string(), e.to_string()))
+                    .chain(
+                        (u.factor != 1.0)
+                            .then(|| ("factor".to_string(), format!("{:?}", u.factor))),
+                    )
                     .collect();
                 w.create_element("Unit")
                     .with_attribute(("name", u.name))

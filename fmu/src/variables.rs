@@ -263,6 +263,13 @@ pub const VARIABLES: &[Variable] = &[
     param(9, 20, "1", "Coulomb friction coefficient between hoop and floor (contact_model = 1)"),
     param(10, 21, "1", "Normal restitution at an impact (Stronge's, energetic), 0 plastic to 1 elastic"),
     param(11, 22, "m/s", "A rebound slower than this ends in contact, not another bounce"),
+    // The driver's velocity loop (control_mode = 2), in its own units.
+    param(12, 23, "A/(tick/s)", "Driver velocity loop P gain (8192 ticks per turn), control_mode = 2"),
+    param(13, 24, "A/tick", "Driver velocity loop I gain, control_mode = 2"),
+    param(14, 25, "tick/s", "Driver velocity limit (the current is clamped towards it), control_mode = 2"),
+    param(15, 26, "A", "Driver current limit, control_mode = 2"),
+    param(16, 27, "tick", "Driver velocity set-point ramp per 50 us period (0: none), control_mode = 2"),
+    param(17, 28, "rad/s", "Driver velocity observer (PLL) bandwidth (0: exact velocity), control_mode = 2"),
     real_param(
         &RTOL_RANGE,
         9,
@@ -294,8 +301,8 @@ pub const VARIABLES: &[Variable] = &[
     int_param(
         "control_mode",
         11,
-        (0, 1),
-        "0 torque from the input tau_cmd, 1 proportional on psi_dot (the paper's controller)",
+        (0, 2),
+        "0 torque from the input tau_cmd, 1 proportional on psi_dot (the paper's controller), 2 the driver's velocity mode (the Tinymovr's 20 kHz PI cascade, tau = K_t I_q)",
         S::ControlMode,
     ),
     // Inputs, held over each communication step.
@@ -455,6 +462,9 @@ pub struct UnitDef {
     pub name: &'static str,
     /// Exponents of kg, m, s, A, K, mol, cd, rad.
     pub exponents: [i32; 8],
+    /// The value in base units is `factor` times the value in this unit
+    /// (1 for SI units; the driver's encoder tick is 2π/8192 rad).
+    pub factor: f64,
 }
 
 /// Attribute names of `BaseUnit`, in [`UnitDef::exponents`] order.
@@ -464,6 +474,19 @@ const fn u(name: &'static str, kg: i32, m: i32, s: i32, a: i32, rad: i32) -> Uni
     UnitDef {
         name,
         exponents: [kg, m, s, a, 0, 0, 0, rad],
+        factor: 1.0,
+    }
+}
+
+/// Radians per encoder tick (8192 per turn).
+const RAD_PER_TICK: f64 = std::f64::consts::TAU / 8192.0;
+
+/// A unit in driver ticks: the SI unit's exponents and a factor.
+const fn ticks(name: &'static str, s: i32, a: i32, rad: i32, factor: f64) -> UnitDef {
+    UnitDef {
+        name,
+        exponents: [0, 0, s, a, 0, 0, 0, rad],
+        factor,
     }
 }
 
@@ -484,6 +507,10 @@ pub const UNITS: &[UnitDef] = &[
     u("A", 0, 0, 0, 1, 0),
     u("N.m.s/rad", 1, 2, -1, 0, -1),
     u("N.m/A", 1, 2, -2, -1, 0),
+    ticks("tick", 0, 0, 1, RAD_PER_TICK),
+    ticks("tick/s", -1, 0, 1, RAD_PER_TICK),
+    ticks("A/tick", 0, 1, -1, 1.0 / RAD_PER_TICK),
+    ticks("A/(tick/s)", 1, 1, -1, 1.0 / RAD_PER_TICK),
 ];
 
 #[cfg(test)]

@@ -240,7 +240,8 @@ impl Plant for HilPlant {
         let p = *self.params();
         let (seg, _) = self.cfg.reference.segment(t, self.inputs.psi_dot_ref);
         let (psi_dot_ref, iq) = match self.cfg.control {
-            ControlMode::Proportional => (seg.at(t), 0.0),
+            // The driver runs its own velocity loop on the set-point.
+            ControlMode::Proportional | ControlMode::Velocity => (seg.at(t), 0.0),
             ControlMode::Torque => (
                 0.0,
                 self.inputs.tau_cmd.clamp(-p.tau_max, p.tau_max) / p.k_t,
@@ -248,11 +249,11 @@ impl Plant for HilPlant {
             // Refused in `with_options`: the driver runs velocity or current.
             ControlMode::Relative => (0.0, 0.0),
         };
-        self.psi_dot_target = if self.cfg.control == ControlMode::Proportional {
-            psi_dot_ref
-        } else {
-            0.0
-        };
+        let velocity = matches!(
+            self.cfg.control,
+            ControlMode::Proportional | ControlMode::Velocity
+        );
+        self.psi_dot_target = if velocity { psi_dot_ref } else { 0.0 };
         let sent = clock::now_ns();
         self.driver.command(psi_dot_ref, iq).map_err(Self::hw)?;
         // Keep wall-clock pace: the measurement belongs to the step's end.

@@ -31,9 +31,11 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "FILE")]
     pub reference_file: Option<PathBuf>,
     /// Set a parameter: m_o, m_p, R, l_p, I_o, g, k_p, tau_max, K_t, mu,
-    /// e_n, v_bounce, rtol, h_max, max_steps, or an Integer one:
-    /// contact_model (0 the paper's, 1 slip and impacts), control_mode (0
-    /// torque from tau_cmd = 0, 1 proportional), reference (1 vertical, 2
+    /// e_n, v_bounce, the driver's loop (vel_p_gain, vel_i_gain, vel_limit,
+    /// iq_limit, vel_increment, observer_bw), rtol, h_max, max_steps, or an
+    /// Integer one: contact_model (0 the paper's, 1 slip and impacts),
+    /// control_mode (0 torque from tau_cmd = 0, 1 proportional, 2 the
+    /// driver's 20 kHz velocity loop), reference (1 vertical, 2
     /// horizontal jump). Repeatable.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
@@ -89,12 +91,12 @@ pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
                         })?;
                 }
                 "control_mode" => {
-                    choice(i == 0 || i == 1, "0 (torque) or 1 (proportional)")?;
-                    cfg.control = if i == 0 {
-                        ControlMode::Torque
-                    } else {
-                        ControlMode::Proportional
-                    };
+                    let mode = i32::try_from(i).ok().and_then(ControlMode::from_code);
+                    choice(
+                        mode.is_some(),
+                        "0 (torque), 1 (proportional) or 2 (the driver's velocity loop)",
+                    )?;
+                    cfg.control = mode.expect("checked");
                 }
                 "reference" => {
                     if table_given {

@@ -1,6 +1,7 @@
 //! Motor control: where the torque comes from, and the reference profiles.
 
 pub mod reference;
+pub mod tinymovr_loop;
 
 pub use reference::{Profile, Reference, Segment, Table, TableError};
 
@@ -16,6 +17,32 @@ pub enum ControlMode {
     /// bodies this way with the motor's measured motion (no torque limit:
     /// the real motor had its own).
     Relative,
+    /// The driver's velocity mode (`control_mode = 2`): the Tinymovr's
+    /// 20 kHz PI cascade ([`tinymovr_loop`]) on `psi_dot` towards the
+    /// reference, `tau = K_t I_q`, the current held over each 50 µs period.
+    Velocity,
+}
+
+impl ControlMode {
+    /// The interface's integer code (`control_mode`); `Relative` has none
+    /// (HIL-internal).
+    pub fn code(self) -> Option<i32> {
+        match self {
+            ControlMode::Torque => Some(0),
+            ControlMode::Proportional => Some(1),
+            ControlMode::Velocity => Some(2),
+            ControlMode::Relative => None,
+        }
+    }
+
+    pub fn from_code(c: i32) -> Option<ControlMode> {
+        match c {
+            0 => Some(ControlMode::Torque),
+            1 => Some(ControlMode::Proportional),
+            2 => Some(ControlMode::Velocity),
+            _ => None,
+        }
+    }
 }
 
 /// Which side of the torque limit the controller is on. Part of the hybrid

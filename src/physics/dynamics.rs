@@ -217,6 +217,12 @@ pub fn accel(p: &Params, contact: Contact, s: &State, tau: f64) -> Accel {
     }
 }
 
+/// The relative pendulum angle `psi = theta − phi` (the motor encoder's).
+#[inline]
+pub fn psi(s: &State) -> f64 {
+    s[ix::THETA] - s[ix::PHI]
+}
+
 /// Relative pendulum rate `psi' = theta' − phi'` (what the encoder measures).
 #[inline]
 pub fn psi_dot(s: &State) -> f64 {

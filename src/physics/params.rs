@@ -1,6 +1,7 @@
 //! Physical parameters of the wheel–pendulum robot, with the paper's defaults
 //! (see `MODEL.md`) and validation that names the offending field.
 
+use crate::control::tinymovr_loop::TICKS_PER_RAD;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -39,6 +40,20 @@ pub struct Params {
     /// ends in contact instead of another bounce: it ends a sequence of
     /// shrinking bounces in finite time.
     pub v_bounce: f64,
+    /// The driver's velocity loop (`control_mode = 2`, see
+    /// `control::tinymovr_loop`), in the driver's units: P gain, A per
+    /// (tick/s); 8192 ticks per turn.
+    pub vel_p_gain: f64,
+    /// Its I gain, A per tick.
+    pub vel_i_gain: f64,
+    /// Its velocity limit, ticks/s.
+    pub vel_limit: f64,
+    /// Its current limit, A (`tau = K_t I_q`).
+    pub iq_limit: f64,
+    /// Its set-point ramp, ticks per 50 µs period (0: no ramp).
+    pub vel_increment: f64,
+    /// Its velocity observer's bandwidth, rad/s (0: the exact velocity).
+    pub observer_bw: f64,
 }
 
 impl Default for Params {
@@ -47,6 +62,7 @@ impl Default for Params {
         let m_p = 0.125;
         let m_o = m_total - m_p;
         let r = 0.076;
+        let k_t = 60.0 / (2.0 * std::f64::consts::PI * 380.0);
         Params {
             m_o,
             m_p,
@@ -56,12 +72,24 @@ impl Default for Params {
             g: 9.81,
             k_p: 0.05,
             tau_max: 0.376,
-            k_t: 60.0 / (2.0 * std::f64::consts::PI * 380.0),
+            k_t,
             // A 3D-printed (PLA) hoop on a hard floor: see the README,
             // "Contact: slip and impacts", for where these come from.
             mu: 0.4,
             e_n: 0.5,
             v_bounce: 0.01,
+            // The paper's proportional law in the driver's units,
+            // k_p / K_t A/(rad/s) (1.53e-3 A/(tick/s)); the I gain puts the
+            // PI's zero where the firmware's defaults put it
+            // (Ki/Kv = 2e-4/8e-5 = 2.5 /s); the current limit is the
+            // paper's torque limit; the velocity limit, the ramp and the
+            // observer are the firmware's defaults.
+            vel_p_gain: 0.05 / k_t / TICKS_PER_RAD,
+            vel_i_gain: 2.5 * 0.05 / k_t / TICKS_PER_RAD,
+            vel_limit: 300_000.0,
+            iq_limit: 0.376 / k_t,
+            vel_increment: 100.0,
+            observer_bw: 350.0,
         }
     }
 }
@@ -90,8 +118,25 @@ fn err(field: &str, reason: impl Into<String>) -> ParamError {
 
 impl Params {
     /// Interface names of all physical parameters, in table order.
-    pub const NAMES: [&'static str; 12] = [
-        "m_o", "m_p", "R", "l_p", "I_o", "g", "k_p", "tau_max", "K_t", "mu", "e_n", "v_bounce",
+    pub const NAMES: [&'static str; 18] = [
+        "m_o",
+        "m_p",
+        "R",
+        "l_p",
+        "I_o",
+        "g",
+        "k_p",
+        "tau_max",
+        "K_t",
+        "mu",
+        "e_n",
+        "v_bounce",
+        "vel_p_gain",
+        "vel_i_gain",
+        "vel_limit",
+        "iq_limit",
+        "vel_increment",
+        "observer_bw",
     ];
 
     /// Total mass `m = m_o + m_p`.
@@ -114,6 +159,12 @@ impl Params {
             "mu" => self.mu,
             "e_n" => self.e_n,
             "v_bounce" => self.v_bounce,
+            "vel_p_gain" => self.vel_p_gain,
+            "vel_i_gain" => self.vel_i_gain,
+            "vel_limit" => self.vel_limit,
+            "iq_limit" => self.iq_limit,
+            "vel_increment" => self.vel_increment,
+            "observer_bw" => self.observer_bw,
             _ => return None,
         })
     }
@@ -135,6 +186,12 @@ impl Params {
             "mu" => &mut self.mu,
             "e_n" => &mut self.e_n,
             "v_bounce" => &mut self.v_bounce,
+            "vel_p_gain" => &mut self.vel_p_gain,
+            "vel_i_gain" => &mut self.vel_i_gain,
+            "vel_limit" => &mut self.vel_limit,
+            "iq_limit" => &mut self.iq_limit,
+            "vel_increment" => &mut self.vel_increment,
+            "observer_bw" => &mut self.observer_bw,
             _ => return Err(err(name, "unknown parameter")),
         };
         *slot = value;
@@ -201,8 +258,13 @@ pub const fn range(name: &'static str, min: f64, max: f64) -> Range {
 /// `g = 0` (no gravity) and `k_p = 0` (motor idle) are meaningful, and so
 /// are a frictionless floor (`mu = 0`) and a plastic impact (`e_n = 0`);
 /// `e_n` above 1 would create energy. A bounce threshold of 0 would let
-/// shrinking bounces go on for ever.
-pub const RANGES: [Range; 12] = [
+/// shrinking bounces go on for ever. The driver's loop takes what its
+/// firmware's setters take: gains not negative, a current limit in
+/// (0, 60) A (`I_HARD_LIMIT`), a positive velocity limit (the firmware
+/// accepts one value above its 600 000 ticks/s hard limit; we stop at
+/// 10⁷); an observer bandwidth below 4000 rad/s keeps the 20 kHz PLL's
+/// discrete poles `(1 − bw Ts)` well inside the unit circle (bw Ts ≤ 0.2).
+pub const RANGES: [Range; 18] = [
     range("m_o", 1e-6, 1e4),
     range("m_p", 1e-9, 1e4),
     range("R", 1e-3, 10.0),
@@ -215,6 +277,12 @@ pub const RANGES: [Range; 12] = [
     range("mu", 0.0, 10.0),
     range("e_n", 0.0, 1.0),
     range("v_bounce", 1e-6, 1.0),
+    range("vel_p_gain", 0.0, 1.0),
+    range("vel_i_gain", 0.0, 100.0),
+    range("vel_limit", 1e-3, 1e7),
+    range("iq_limit", 1e-6, 60.0),
+    range("vel_increment", 0.0, 1e7),
+    range("observer_bw", 0.0, 4000.0),
 ];
 
 #[cfg(test)]

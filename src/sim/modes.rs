@@ -21,6 +21,9 @@ pub const PAINLEVE_MARGIN: f64 = 1e-6;
 pub(super) struct Mode {
     pub contact: Contact,
     pub sat: Saturation,
+    /// Velocity mode: the current the driver holds over this 50 µs period
+    /// (A); a discrete state like the others (0 in the other modes).
+    pub iq: f64,
 }
 
 /// A switching function's name: positive while its mode holds.
@@ -240,7 +243,7 @@ impl Stepper {
         let p = self.cfg.params;
         let rolling = Mode {
             contact: Contact::Rolling,
-            sat: self.cur.mode.sat,
+            ..self.cur.mode
         };
         let tau = self.torque(rolling, seg, self.cur.t, &self.cur.y);
         let a = dynamics::rolling(&p, &self.cur.y, tau);

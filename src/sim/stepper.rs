@@ -19,6 +19,7 @@ use super::config::{Config, ContactModel, InitialState, Inputs};
 use super::events::{Advance, Event, EventKind, Stats, StepError};
 use super::modes::{Mode, Switch};
 use super::outputs::{Counters, Outputs};
+use crate::control::tinymovr_loop::{LoopState, TICKS_PER_RAD};
 use crate::control::{ControlMode, Reference, Saturation, Segment};
 use crate::integrator::{dopri5, roots};
 use crate::physics::dynamics::{self, ix, N, N_PAPER};
@@ -58,6 +59,12 @@ pub(super) struct Point {
     pub max_penetration: f64,
     /// The switch whose event ended the previous step.
     pub just: Option<Switch>,
+    /// Velocity mode: the driver's loop (set-point ramp, integrator,
+    /// observer), updated at the start of each period.
+    pub drive: LoopState,
+    /// Velocity mode: periods started so far; the next one starts at
+    /// `periods · TS`.
+    pub periods: u64,
 }
 
 /// The last accepted step: the point it started from and its dense output.
@@ -174,7 +181,13 @@ impl Stepper {
                 mode: Mode {
                     contact,
                     sat: Saturation::Free,
+                    iq: 0.0,
                 },
+                drive: LoopState::settled(
+                    dynamics::psi(&y) * TICKS_PER_RAD,
+                    dynamics::psi_dot(&y) * TICKS_PER_RAD,
+                ),
+                periods: 0,
                 counters: Counters::default(),
                 h: 0.0,
                 n_events: 0,
@@ -411,10 +424,10 @@ impl Stepper {
     fn relevant_inputs_changed(&self) -> bool {
         match (self.cfg.control, &self.cfg.reference) {
             (ControlMode::Torque, _) => self.inputs.tau_cmd != self.held.tau_cmd,
-            (ControlMode::Proportional, Reference::Input) => {
+            (ControlMode::Proportional | ControlMode::Velocity, Reference::Input) => {
                 self.inputs.psi_dot_ref != self.held.psi_dot_ref
             }
-            (ControlMode::Proportional, _) => false,
+            (ControlMode::Proportional | ControlMode::Velocity, _) => false,
             (ControlMode::Relative, _) => self.inputs.psi_ddot != self.held.psi_ddot,
         }
     }
@@ -481,7 +494,7 @@ impl Stepper {
         match self.cfg.control {
             ControlMode::Torque => self.held.tau_cmd,
             ControlMode::Proportional => self.cfg.params.k_p * (seg.at(t) - dynamics::psi_dot(y)),
-            ControlMode::Relative => 0.0,
+            ControlMode::Relative | ControlMode::Velocity => 0.0,
         }
     }
 
@@ -490,6 +503,13 @@ impl Stepper {
         if self.cfg.control == ControlMode::Relative {
             let p = &self.cfg.params;
             return dynamics::accel_for_relative(p, mode.contact, y, self.held.psi_ddot).1;
+        }
+        if self.cfg.control == ControlMode::Velocity {
+            // The driver's current over the period; the torque limit holds
+            // in every mode (with the default iq_limit = tau_max / K_t it
+            // is the same limit).
+            let p = &self.cfg.params;
+            return (p.k_t * mode.iq).clamp(-p.tau_max, p.tau_max);
         }
         mode.sat
             .apply(self.demand(seg, t, y), self.cfg.params.tau_max)
@@ -505,7 +525,7 @@ impl Stepper {
     fn psi_dot_target(&self, seg: Segment, t: f64) -> f64 {
         match self.cfg.control {
             ControlMode::Torque | ControlMode::Relative => 0.0,
-            ControlMode::Proportional => seg.at(t),
+            ControlMode::Proportional | ControlMode::Velocity => seg.at(t),
         }
     }
 
@@ -539,8 +559,21 @@ impl Stepper {
     /// attempt counts against the budget: with it spent (false), `cur` is
     /// left where it was.
     fn take_step(&mut self, budget_end: u64) -> Result<bool, StepError> {
+        if self.cfg.control == ControlMode::Velocity && self.period_due() {
+            self.start_period()?;
+            if self.cur.ended {
+                return Ok(true);
+            }
+        }
         self.check_derivative()?;
         let (seg, t_bp) = self.segment(self.cur.t);
+        // Velocity mode: a step never crosses the start of a period (the
+        // torque steps there).
+        let t_bp = if self.cfg.control == ControlMode::Velocity {
+            t_bp.min(self.next_period_time())
+        } else {
+            t_bp
+        };
         let rtol = self.cfg.rtol;
         let n_err = self.n_err();
         let mode = self.cur.mode;
