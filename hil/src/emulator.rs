@@ -27,6 +27,7 @@ use crate::tinymovr::spec::*;
 use crate::tinymovr::{frame_id, heartbeat, split_id, Value};
 use std::collections::VecDeque;
 use std::f64::consts::TAU;
+use wheelbot::control::tinymovr_loop::{Gains, LoopState, TS};
 use wheelbot::control::{ControlMode, Reference};
 use wheelbot::physics::Params;
 use wheelbot::sim::{Config, Inputs, Stepper};
@@ -88,6 +89,10 @@ pub struct Emulator {
     pub i_gain: f32,
     pub iq_setpoint: f32,
     pub iq_limit: f32,
+    /// The set-point ramp, ticks per period (`controller.velocity.increment`).
+    pub vel_increment: f32,
+    /// The observer's bandwidth, rad/s (`sensors.select.position_sensor.bandwidth`).
+    pub observer_bw: f32,
     pub watchdog_enabled: bool,
     pub watchdog_timeout: f32,
     pub watchdog_triggered: bool,
@@ -109,7 +114,14 @@ pub struct Emulator {
     short_done: bool,
     last_frame: f64,
     last_reply: f64,
-    integrator: f64,
+    /// The firmware's loop state (ramp, integrator, observer): the
+    /// simulation's own code, `wheelbot::control::tinymovr_loop`.
+    drive: LoopState,
+    /// Control periods run so far (the next at `periods · TS`).
+    periods: u64,
+    /// The emulator's time at which the wheel's clock was 0 (a reset
+    /// starts a new wheel at rest).
+    plant_origin: f64,
     iq: f64,
     k_t: f64,
     plant: Stepper,
@@ -131,9 +143,9 @@ impl Emulator {
             control: ControlMode::Torque,
             ..Config::default()
         };
-        // The paper's proportional gain k_p (N m s/rad) in the driver's
-        // units: Iq per tick/s.
-        let p_gain = (p.k_p / p.k_t / ticks(1.0)) as f32;
+        // The robot's driver is configured like the model's velocity mode
+        // (`control_mode = 2`, the same parameters); the limits are the
+        // firmware's power-up values (the host writes its own).
         Emulator {
             fw,
             node,
@@ -146,10 +158,12 @@ impl Emulator {
             calibrated: true,
             vel_setpoint: 0.0,
             vel_limit: 300_000.0,
-            p_gain,
-            i_gain: 0.0,
+            p_gain: p.vel_p_gain as f32,
+            i_gain: p.vel_i_gain as f32,
             iq_setpoint: 0.0,
             iq_limit: 10.0,
+            vel_increment: p.vel_increment as f32,
+            observer_bw: p.observer_bw as f32,
             watchdog_enabled: false,
             watchdog_timeout: 1.0,
             watchdog_triggered: false,
@@ -164,7 +178,11 @@ impl Emulator {
             short_done: false,
             last_frame: 0.0,
             last_reply: 0.0,
-            integrator: 0.0,
+            // At power-up the pendulum hangs at rest: the observer has
+            // settled on it.
+            drive: LoopState::default(),
+            periods: 0,
+            plant_origin: 0.0,
             iq: 0.0,
             k_t: p.k_t,
             plant: Stepper::new(cfg).expect("valid parameters"),
@@ -213,7 +231,7 @@ impl Emulator {
         }
         self.state = match s {
             STATE_CL_CONTROL if !self.any_error() && self.calibrated => {
-                self.integrator = 0.0;
+                self.drive.integrator = 0.0;
                 STATE_CL_CONTROL
             }
             // Calibration of a motor already calibrated: done at once.
@@ -223,10 +241,8 @@ impl Emulator {
     }
 
     fn read(&self, ep: Ep) -> Option<Value> {
-        let (psi, psi_dot) = {
-            let o = self.plant.outputs();
-            (o.psi, o.psi_dot)
-        };
+        // What the firmware reports: its observer's estimates.
+        let (pos, vel) = (self.drive.pos_est, self.drive.vel_est);
         Some(match ep {
             Ep::ProtocolHash => Value::U32(self.hash()),
             Ep::Uid => Value::U32(0x5EED_0000 | u32::from(self.node)),
@@ -248,10 +264,10 @@ impl Emulator {
             Ep::IqLimit => Value::F32(self.iq_limit),
             Ep::IqEstimate => Value::F32(self.iq as f32),
             Ep::MotorErrors => Value::U8(self.motor_errors),
-            Ep::PosEstimate => Value::F32(ticks(psi) as f32),
+            Ep::PosEstimate => Value::F32(pos as f32),
             Ep::VelEstimate => match self.faults.bad_velocity {
                 Some((t, v)) if self.time >= t => Value::F32(v),
-                _ => Value::F32(ticks(psi_dot) as f32),
+                _ => Value::F32(vel as f32),
             },
             Ep::WatchdogEnabled => Value::Bool(self.watchdog_enabled),
             Ep::WatchdogTriggered => Value::Bool(self.watchdog_triggered),
@@ -322,6 +338,8 @@ impl Emulator {
                 let walls = std::mem::take(&mut self.idle_wall_times);
                 *self = Emulator::new(fw, node, p, faults);
                 self.time = t;
+                self.plant_origin = t;
+                self.periods = (t / TS).ceil() as u64;
                 self.last_frame = t;
                 self.idle_events = events;
                 self.idle_wall_times = walls;
@@ -397,27 +415,79 @@ impl Emulator {
         }
     }
 
-    /// The velocity mode's Iq set-point for the measured velocity `vel`
-    /// (ticks/s) over `dt`, before the current limit: the one place where
-    /// the driver's velocity loop is computed (to be replaced by the
-    /// model's, see docs/tinymovr-velocity-loop.md for the firmware's).
-    fn velocity_loop(&mut self, vel: f64, dt: f64) -> f64 {
-        let e = f64::from(self.vel_setpoint) - vel;
-        self.integrator += f64::from(self.i_gain) * e * dt;
-        let gain = f64::from(self.p_gain);
-        // The velocity limit as the firmware applies it: a clamp on the
-        // current towards the limit.
-        let (lo, hi) = (
-            (-f64::from(self.vel_limit) - vel) * gain,
-            (f64::from(self.vel_limit) - vel) * gain,
-        );
-        (gain * e + self.integrator).clamp(lo.min(hi), hi.max(lo))
+    /// The loop's gains and limits as the endpoints hold them.
+    pub fn gains(&self) -> Gains {
+        Gains {
+            kv: f64::from(self.p_gain),
+            ki: f64::from(self.i_gain),
+            vel_limit: f64::from(self.vel_limit),
+            iq_limit: f64::from(self.iq_limit),
+            increment: f64::from(self.vel_increment),
+            observer_bw: f64::from(self.observer_bw),
+        }
+    }
+
+    /// The velocity mode's Iq set-point for this period, from the
+    /// observer's estimate: the simulation's loop
+    /// (`wheelbot::control::tinymovr_loop`, the same code as its
+    /// `control_mode = 2`), with the written Iq set-point as the
+    /// firmware's feed-forward.
+    fn velocity_loop(&mut self) -> f64 {
+        let g = self.gains();
+        self.drive
+            .velocity_step(
+                &g,
+                f64::from(self.vel_setpoint),
+                f64::from(self.iq_setpoint),
+            )
+            .iq
+    }
+
+    /// One 50 µs control period with the encoder reading `pos` and the
+    /// exact rate `vel` (ticks, ticks/s; the rate is used only with the
+    /// observer bypassed): the observer runs in every state, the loop in
+    /// closed loop. Returns the current held over the period (A).
+    pub fn control_period(&mut self, pos: f64, vel: f64) -> f64 {
+        let g = self.gains();
+        self.drive.observe(&g, pos, vel);
+        let limit = f64::from(self.iq_limit);
+        let iq_cmd = match (self.state, self.mode) {
+            (STATE_CL_CONTROL, MODE_VELOCITY) => self.velocity_loop(),
+            (STATE_CL_CONTROL, _) => {
+                // Below velocity mode the firmware resets the integrator.
+                self.drive.integrator = 0.0;
+                f64::from(self.iq_setpoint)
+            }
+            _ => 0.0,
+        };
+        // An ideal current loop delivers the clamped set-point.
+        self.iq = iq_cmd.clamp(-limit, limit);
+        if self.iq.abs() > (1.5 * limit).max(5.0) {
+            self.controller_errors |= CONTROLLER_ERROR_CURRENT_LIMIT_EXCEEDED;
+        }
+        self.iq
+    }
+
+    /// Turns the wheel to the emulator's time `t` with the current held.
+    fn advance_plant_to(&mut self, t: f64) {
+        let h = t - self.plant_origin - self.plant.time();
+        if self.plant.terminated() || h <= 1e-12 * t.max(1.0) {
+            return;
+        }
+        let tau = self.k_t * self.iq;
+        let _ = self.plant.set_inputs(Inputs {
+            tau_cmd: tau,
+            ..Inputs::default()
+        });
+        let _ = self.plant.advance(h);
     }
 
     /// Advances the driver and the wheel by `dt`; returns a heartbeat when
-    /// one is due.
+    /// one is due. The control periods inside run at `k · TS` of the
+    /// emulator's clock, each on the wheel's state at its start.
     pub fn tick(&mut self, dt: f64) -> Option<Frame> {
-        self.time += dt;
+        let end = self.time + dt;
+        self.time = end;
         if let Some((t, bit)) = self.faults.error_at {
             if self.time >= t && self.errors & bit == 0 {
                 self.errors |= bit;
@@ -443,28 +513,17 @@ impl Emulator {
         if self.any_error() {
             self.drop_to_idle(IdleCause::Error);
         }
-        let o = self.plant.outputs();
-        let vel = ticks(o.psi_dot);
-        let limit = f64::from(self.iq_limit);
-        let iq_cmd = match (self.state, self.mode) {
-            (STATE_CL_CONTROL, MODE_VELOCITY) => self.velocity_loop(vel, dt),
-            (STATE_CL_CONTROL, _) => f64::from(self.iq_setpoint),
-            _ => 0.0,
-        };
-        // An ideal current loop (20 kHz on the driver, far faster than
-        // anything here) delivers the clamped set-point.
-        self.iq = iq_cmd.clamp(-limit, limit);
-        if self.iq.abs() > (1.5 * limit).max(5.0) {
-            self.controller_errors |= CONTROLLER_ERROR_CURRENT_LIMIT_EXCEEDED;
+        loop {
+            let tk = self.periods as f64 * TS;
+            if tk > end + 1e-12 * end.max(1.0) {
+                break;
+            }
+            self.advance_plant_to(tk);
+            let o = self.plant.outputs();
+            self.control_period(ticks(o.psi), ticks(o.psi_dot));
+            self.periods += 1;
         }
-        if !self.plant.terminated() {
-            let tau = self.k_t * self.iq;
-            let _ = self.plant.set_inputs(Inputs {
-                tau_cmd: tau,
-                ..Inputs::default()
-            });
-            let _ = self.plant.advance(dt);
-        }
+        self.advance_plant_to(end);
         if !self.silent() && self.time - self.last_reply >= 1.0 {
             self.last_reply = self.time;
             let v = *b"emu0";

@@ -218,32 +218,33 @@ mod tests {
     }
 
     #[test]
-    fn the_observer_tracks_a_ramp_with_the_lag_of_its_double_pole() {
-        // Position x = a t²/2 (constant acceleration). The PLL is a type-2
-        // loop with error dynamics s²/(s + bw)²: to a parabola its position
-        // error settles at a/bw² (final value theorem) and its velocity
-        // estimate at the true velocity (within one period's worth of
-        // rounding of the discrete update).
+    fn the_observer_lags_a_constant_acceleration_by_two_over_its_bandwidth() {
+        // x̂' = v̂ + Kp ε, v̂' = Ki ε, ε = x − x̂ gives
+        // v̂ / v = Ki / (s² + Kp s + Ki) = bw² / (s + bw)²: a low-pass with
+        // no zero, so to a constant acceleration a the velocity estimate
+        // lags by a Kp/Ki = 2a/bw, and the position error settles at
+        // a/Ki = a/bw² (final value theorem).
         let g = Gains::FIRMWARE;
         let a = 1e5; // ticks/s²
         let mut s = LoopState::default();
         let n = 20_000; // 1 s, many time constants of 1/350 s
+        let mut err = 0.0;
         for k in 1..=n {
             let t = k as f64 * TS;
-            s.observe(&g, 0.5 * a * t * t, a * t);
+            let x = 0.5 * a * t * t;
+            s.observe(&g, x, a * t);
+            err = x - s.pos_est;
         }
         let t = n as f64 * TS;
         let bw = g.observer_bw;
-        assert!(
-            (s.vel_est - a * t).abs() < 1e-3 * a * TS,
-            "{}",
-            s.vel_est - a * t
-        );
-        let pos_err = 0.5 * a * t * t - s.pos_est;
-        assert!(
-            (pos_err - a / (bw * bw)).abs() < 0.02 * a / (bw * bw),
-            "{pos_err} vs {}",
-            a / (bw * bw)
-        );
+        let lag = a * t - s.vel_est;
+        // The discrete update at bw Ts = 0.0175 is within a few per cent
+        // of the continuous loop.
+        assert!((lag - 2.0 * a / bw).abs() < 0.03 * 2.0 * a / bw, "{lag}");
+        // Discretely: in steady state v̂ gains a Ts per period = Ki Ts ε,
+        // so the innovation ε is a/bw² exactly, and the update leaves
+        // (1 − Kp Ts) of it.
+        let expect = a / (bw * bw) * (1.0 - 2.0 * bw * TS);
+        assert!((err - expect).abs() < 1e-6 * expect, "{err} vs {expect}");
     }
 }
