@@ -68,5 +68,8 @@ fn the_emulator_and_the_model_give_the_same_currents_for_the_same_readings() {
             limited += 1;
         }
     }
-    assert!(limited > 10, "the current limit was reached ({limited} periods)");
+    assert!(
+        limited > 10,
+        "the current limit was reached ({limited} periods)"
+    );
 }

@@ -1,27 +1,69 @@
 //! Host driver and HIL plant against the emulator over an in-memory bus
 //! (no kernel CAN needed): the protocol, the paper's vertical jump at
-//! 1 kHz, and every fault path ending with the driver in IDLE.
+//! 1 kHz against the simulation of the driver's loop (`control_mode = 2`),
+//! and every fault path ending with the driver in IDLE.
 
 mod common;
 
-use common::{emulator, lenient, paper_options, serial, vertical_jump};
+use common::{emulator, lenient, paper_options, serial, vertical_jump, TICK};
 use std::time::{Duration, Instant};
-use wheelbot::sim::{Plant, Stepper};
+use wheelbot::control::tinymovr_loop::TICKS_PER_RAD;
+use wheelbot::control::{ControlMode, Reference};
+use wheelbot::physics::Params;
+use wheelbot::sim::{Config, Inputs, Plant, Stepper};
 use wheelbot_hil::driver::{HilError, Tinymovr};
 use wheelbot_hil::emulator::{Faults, IdleCause};
 use wheelbot_hil::plant::HilPlant;
 use wheelbot_hil::tinymovr::spec::{STATE_CL_CONTROL, STATE_IDLE, SYSTEM_ERROR_UNDERVOLTAGE};
 
+/// The simulation of what the HIL run does: the driver's velocity loop
+/// (`control_mode = 2`) with the limits the host writes.
+fn driver_sim() -> Config {
+    let mut cfg = Config {
+        control: ControlMode::Velocity,
+        ..vertical_jump()
+    };
+    cfg.params.vel_limit = paper_options().velocity_limit * TICKS_PER_RAD;
+    cfg.params.iq_limit = paper_options().current_limit;
+    cfg
+}
+
+/// `||T||₁` of the closed loop from the velocity set-point to `psi_dot`
+/// (the peak-to-peak gain: no set-point error `δr` can move `psi_dot` by
+/// more than `||T||₁ max|δr|`), as the total variation of its response to
+/// a small step, per unit of step (the step response's derivative is the
+/// impulse response). Linearised at rest: small steps.
+fn setpoint_gain_l1() -> f64 {
+    let step = 0.5;
+    let cfg = Config {
+        reference: Reference::Input,
+        ..driver_sim()
+    };
+    let inputs = Inputs {
+        psi_dot_ref: step,
+        ..Inputs::default()
+    };
+    let mut s = Stepper::with_inputs(cfg, inputs).unwrap();
+    let (mut tv, mut last) = (0.0, 0.0);
+    while s.time() < 2.0 {
+        s.advance(1e-4).unwrap();
+        let v = s.outputs().psi_dot;
+        tv += (v - last).abs();
+        last = v;
+    }
+    tv / step
+}
+
 #[test]
-fn hil_vertical_jump_at_1_khz_follows_the_simulation() {
+fn hil_vertical_jump_at_1_khz_follows_the_driver_loop_simulation() {
     let _one_at_a_time = serial();
     let (bus, emu) = emulator(Faults::default());
     let driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
-    let mut hil = HilPlant::with_options(driver, vertical_jump(), lenient()).unwrap();
-    let mut sim = Stepper::new(vertical_jump()).unwrap();
+    let mut hil = HilPlant::with_options(driver, driver_sim(), lenient()).unwrap();
+    let mut sim = Stepper::new(driver_sim()).unwrap();
     let h = 1e-3;
     let mut hil_lift = None;
-    let mut worst_psi_dot = 0.0f64;
+    let (mut worst_psi_dot, mut max_psi_ddot, mut last_psi_dot) = (0.0f64, 0.0f64, 0.0);
     while !hil.terminated() && hil.time() < 6.0 {
         if let Err(e) = hil.advance(h) {
             let t = hil.time();
@@ -40,14 +82,15 @@ fn hil_vertical_jump_at_1_khz_follows_the_simulation() {
         }
         if a.time < 5.0 {
             worst_psi_dot = worst_psi_dot.max((a.psi_dot - b.psi_dot).abs());
+            max_psi_ddot = max_psi_ddot.max((b.psi_dot - last_psi_dot).abs() / h);
         }
+        last_psi_dot = b.psi_dot;
     }
     let stats = hil.stats.clone();
     let hil_end = hil.time();
     drop(hil);
     let e = emu.finish();
-    // The same simulation again from the start, for its events.
-    let sim_lift = Stepper::new(vertical_jump())
+    let sim_lift = Stepper::new(driver_sim())
         .unwrap()
         .run_until(f64::INFINITY, h)
         .unwrap()
@@ -57,23 +100,47 @@ fn hil_vertical_jump_at_1_khz_follows_the_simulation() {
         .outputs
         .time;
     let lift = hil_lift.expect("the HIL run lifts off");
-    eprintln!("HIL lift-off {lift}, landing {hil_end}; simulation {sim_lift}; psi_dot diff before 5 s {worst_psi_dot}");
-    // The driver's velocity loop is the paper's controller (same gain, the
-    // torque limit as current limit) updated at 4 kHz on set-points held
-    // for 1 ms: the relative rate follows the simulation closely while the
-    // ramp is slow, and the robot lifts off within a few steps of it.
-    // Before 5 s the reference is the ramp -2t: a step that starts late by
-    // `j` lets the emulated driver run on the older set-point, off by up to
-    // 2 j rad/s; add the P loop's lag (2 rad/s² times its 6.5 ms).
-    let late = stats.start_lateness().max.as_secs_f64();
-    let bound = 0.02 + 2.0 * 2.0 * late;
+    // The bound (docs/sim-vs-hil.md). The emulated driver runs the same
+    // loop on the same model; what differs is timing and what is read:
+    // - set-point: the host samples the reference at i h and holds it
+    //   for the step; it reaches the driver's loop after the step's start
+    //   lateness j and up to one emulator tick; the simulation's loop
+    //   samples it every 50 µs. Before 5 s the reference is −2t, so the
+    //   set-point is off by at most 2 rad/s² · (h + tick + j), and
+    //   psi_dot by at most ||T||₁ times that;
+    // - reading: the HIL run reports the driver's observer estimate, the
+    //   simulation the exact rate. The estimate is the rate through
+    //   bw²/(s + bw)²: its error is psi'' through (s + 2bw)/(s + bw)²,
+    //   whose impulse response e^{−bw t}(1 + bw t) integrates to 2/bw;
+    //   and it is read up to one emulator tick and the lateness late:
+    //   max|psi''| · (2/bw + tick + j);
+    // - f32 on the wire: 2^-24 of the rate, under 1e-5 rad/s here.
+    let p = Params::default();
+    let tick = TICK.as_secs_f64();
+    let late = stats
+        .start_lateness()
+        .max
+        .as_secs_f64()
+        .max(stats.lateness().max.as_secs_f64());
+    let t_l1 = setpoint_gain_l1();
+    let bound =
+        t_l1 * 2.0 * (h + tick + late) + max_psi_ddot * (2.0 / p.observer_bw + tick + late) + 1e-5;
+    eprintln!(
+        "HIL lift-off {lift}, landing {hil_end}; simulation {sim_lift}; psi_dot diff before 5 s \
+         {worst_psi_dot} rad/s (bound {bound}: ||T||1 {t_l1}, max psi'' {max_psi_ddot}, late {late})"
+    );
     assert!(
         worst_psi_dot < bound,
         "psi_dot differs by {worst_psi_dot} rad/s before 5 s (bound {bound})"
     );
+    // Lift-off: the step to 200 rad/s reaches the driver up to
+    // h + tick + j late; the HIL run sees its lift-off on the body model,
+    // driven by the estimated rate (2/bw behind) and checked once per step
+    // (h).
+    let lift_bound = 2.0 * h + tick + late + 2.0 / p.observer_bw;
     assert!(
-        (lift - sim_lift).abs() < 0.01,
-        "HIL lift-off {lift} vs simulation {sim_lift}"
+        (lift - sim_lift).abs() < lift_bound,
+        "HIL lift-off {lift} vs simulation {sim_lift} (bound {lift_bound})"
     );
     // The run ended at the landing and the driver was sent to IDLE.
     assert_eq!(e.state, STATE_IDLE);
