@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{fddaa7bf-678b-cd86-4767-950b2fd65bc6}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{cf8f77c6-0eb8-9979-24f5-dd7c02ea1c3f}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -46,6 +46,18 @@
     </Unit>
     <Unit name="N.m/A">
       <BaseUnit kg="1" m="2" s="-2" A="-1"/>
+    </Unit>
+    <Unit name="tick">
+      <BaseUnit rad="1" factor="0.0007669903939428206"/>
+    </Unit>
+    <Unit name="tick/s">
+      <BaseUnit s="-1" rad="1" factor="0.0007669903939428206"/>
+    </Unit>
+    <Unit name="A/tick">
+      <BaseUnit A="1" rad="-1" factor="1303.7972938088067"/>
+    </Unit>
+    <Unit name="A/(tick/s)">
+      <BaseUnit s="1" A="1" rad="-1" factor="1303.7972938088067"/>
     </Unit>
   </UnitDefinitions>
   <LogCategories>
@@ -96,6 +108,24 @@
     <ScalarVariable name="v_bounce" valueReference="22" description="A rebound slower than this ends in contact, not another bounce" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s" min="1e-6" max="1.0" start="0.01"/>
     </ScalarVariable>
+    <ScalarVariable name="vel_p_gain" valueReference="23" description="Driver velocity loop P gain (8192 ticks per turn), control_mode = 2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A/(tick/s)" min="0.0" max="1.0" start="0.0015260618784236476"/>
+    </ScalarVariable>
+    <ScalarVariable name="vel_i_gain" valueReference="24" description="Driver velocity loop I gain, control_mode = 2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A/tick" min="0.0" max="100.0" start="0.003815154696059118"/>
+    </ScalarVariable>
+    <ScalarVariable name="vel_limit" valueReference="25" description="Driver velocity limit (the current is clamped towards it), control_mode = 2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="tick/s" min="0.001" max="10000000.0" start="300000.0"/>
+    </ScalarVariable>
+    <ScalarVariable name="iq_limit" valueReference="26" description="Driver current limit, control_mode = 2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="A" min="1e-6" max="60.0" start="14.962358611496988"/>
+    </ScalarVariable>
+    <ScalarVariable name="vel_increment" valueReference="27" description="Driver velocity set-point ramp per 50 us period (0: none), control_mode = 2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="tick" min="0.0" max="10000000.0" start="100.0"/>
+    </ScalarVariable>
+    <ScalarVariable name="observer_bw" valueReference="28" description="Driver velocity observer (PLL) bandwidth (0: exact velocity), control_mode = 2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" min="0.0" max="4000.0" start="350.0"/>
+    </ScalarVariable>
     <ScalarVariable name="rtol" valueReference="9" description="Relative tolerance of the integrator" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="1e-14" max="0.01" start="1e-9"/>
     </ScalarVariable>
@@ -108,8 +138,8 @@
     <ScalarVariable name="reference" valueReference="10" description="Source of psi_dot_ref: 0 the input psi_dot_ref, 1 the paper&apos;s vertical jump, 2 the paper&apos;s horizontal jump" causality="parameter" variability="fixed" initial="exact">
       <Integer min="0" max="2" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="control_mode" valueReference="11" description="0 torque from the input tau_cmd, 1 proportional on psi_dot (the paper&apos;s controller)" causality="parameter" variability="fixed" initial="exact">
-      <Integer min="0" max="1" start="1"/>
+    <ScalarVariable name="control_mode" valueReference="11" description="0 torque from the input tau_cmd, 1 proportional on psi_dot (the paper&apos;s controller), 2 the driver&apos;s velocity mode (the Tinymovr&apos;s 20 kHz PI cascade, tau = K_t I_q)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="2" start="1"/>
     </ScalarVariable>
     <ScalarVariable name="psi_dot_ref" valueReference="100" description="Reference for psi_dot (used when reference = 0)" causality="input" variability="continuous">
       <Real unit="rad/s" start="0.0"/>
@@ -219,12 +249,6 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="21"/>
-      <Unknown index="22"/>
-      <Unknown index="23"/>
-      <Unknown index="24"/>
-      <Unknown index="25"/>
-      <Unknown index="26"/>
       <Unknown index="27"/>
       <Unknown index="28"/>
       <Unknown index="29"/>
@@ -242,19 +266,19 @@
       <Unknown index="41"/>
       <Unknown index="42"/>
       <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
       <Unknown index="49"/>
-      <Unknown index="50"/>
-      <Unknown index="51"/>
-      <Unknown index="52"/>
-      <Unknown index="53"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="21"/>
-      <Unknown index="22"/>
-      <Unknown index="23"/>
-      <Unknown index="24"/>
-      <Unknown index="25"/>
-      <Unknown index="26"/>
       <Unknown index="27"/>
       <Unknown index="28"/>
       <Unknown index="29"/>
@@ -272,11 +296,17 @@
       <Unknown index="41"/>
       <Unknown index="42"/>
       <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
       <Unknown index="49"/>
-      <Unknown index="50"/>
-      <Unknown index="51"/>
-      <Unknown index="52"/>
-      <Unknown index="53"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
