@@ -3,6 +3,7 @@
 mod handover;
 
 use clap::{Parser, Subcommand};
+use wheelbot::cli::compare::CompareArgs;
 use wheelbot::cli::simulate::{simulate, SimulateArgs};
 
 #[derive(Parser)]
@@ -20,6 +21,9 @@ struct Cli {
 enum Command {
     /// Simulate a reference profile until the first landing; write CSV, plot, summary.
     Simulate(SimulateArgs),
+    /// Compare a HIL run's CSV (`hil-run --csv`) with the simulation of the
+    /// driver's velocity loop (control_mode = 2): psi_dot, I_q, lift-off.
+    Compare(CompareArgs),
     /// Serve an FMU (default: the built WheelPendulum.fmu) on Zenoh (`wheelbot bridge --help`).
     #[command(disable_help_flag = true)]
     Bridge(handover::Forwarded),
@@ -32,6 +36,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Simulate(a) => simulate(a),
+        Command::Compare(a) => wheelbot::cli::compare::run(a),
         Command::Bridge(a) => handover::run("bridge", a),
         Command::ProxyFmu(a) => handover::run("proxy-fmu", a),
     };

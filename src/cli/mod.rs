@@ -1,6 +1,8 @@
 //! The `wheelbot` command line: a whole run on an output grid, the
-//! `simulate` command and its plot.
+//! `simulate` command and its plot, `compare` (a HIL run against the
+//! simulation of the driver's loop).
 
+pub mod compare;
 pub mod plot;
 pub mod run;
 pub mod simulate;

@@ -1,0 +1,307 @@
+//! `wheelbot compare`: a hardware-in-the-loop run (the CSV `hil-run --csv`
+//! writes) against the simulation of the same reference with the driver's
+//! velocity loop (`control_mode = 2`): the differences in `psi_dot` and
+//! `I_q` at the run's rows, and in the lift-off time, printed and plotted.
+//! What difference to expect, and why, is in `docs/sim-vs-hil.md`.
+
+use super::simulate::{apply_sets, ReferenceArg};
+use crate::control::{ControlMode, Profile, Reference};
+use crate::sim::{Config, EventKind, Phase, Stepper};
+use clap::Args;
+use plotters::prelude::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// The HIL run's CSV (`hil-run --csv`): a header naming at least
+    /// `time`, `psi_dot`, `I_q` and `phase`.
+    #[arg(long, value_name = "FILE")]
+    pub hil: PathBuf,
+    /// The reference the HIL run followed.
+    #[arg(long, value_enum, default_value = "vertical-jump")]
+    pub reference: ReferenceArg,
+    /// A parameter of the simulation, as for `simulate` (the driver's
+    /// limits as the host wrote them, e.g. `--set vel_limit=521553`);
+    /// `control_mode` defaults to 2. Repeatable.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// SVG: psi_dot and I_q of both runs, and their differences.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Summary JSON; `-` for standard output.
+    #[arg(long, value_name = "FILE|-")]
+    pub summary_json: Option<String>,
+}
+
+/// One row of the HIL run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HilRow {
+    pub time: f64,
+    pub psi_dot: f64,
+    pub i_q: f64,
+    pub phase: i32,
+}
+
+/// Reads the CSV by its header's names (any column order; extra columns
+/// are ignored).
+pub fn parse_hil_csv(text: &str) -> Result<Vec<HilRow>, String> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let (_, header) = lines.next().ok_or("empty CSV")?;
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let col = |n: &str| {
+        names
+            .iter()
+            .position(|c| *c == n)
+            .ok_or_else(|| format!("the header has no `{n}` column"))
+    };
+    let (ct, cv, ci, cp) = (col("time")?, col("psi_dot")?, col("I_q")?, col("phase")?);
+    let mut rows: Vec<HilRow> = Vec::new();
+    for (i, line) in lines {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let num = |c: usize| -> Result<f64, String> {
+            let s = f
+                .get(c)
+                .ok_or_else(|| format!("line {}: too few fields", i + 1))?;
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("line {}: `{s}` is not a finite number", i + 1))
+        };
+        let row = HilRow {
+            time: num(ct)?,
+            psi_dot: num(cv)?,
+            i_q: num(ci)?,
+            phase: num(cp)? as i32,
+        };
+        if rows.last().is_some_and(|r| row.time <= r.time) {
+            return Err(format!("line {}: time does not increase", i + 1));
+        }
+        rows.push(row);
+    }
+    if rows.is_empty() {
+        return Err("no rows".into());
+    }
+    Ok(rows)
+}
+
+/// Both runs at one of the HIL run's times.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Pair {
+    pub time: f64,
+    pub hil_psi_dot: f64,
+    pub sim_psi_dot: f64,
+    pub hil_i_q: f64,
+    pub sim_i_q: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    #[serde(skip)]
+    pub pairs: Vec<Pair>,
+    pub rows: usize,
+    pub max_abs_psi_dot: f64,
+    pub rms_psi_dot: f64,
+    pub max_abs_i_q: f64,
+    pub rms_i_q: f64,
+    pub hil_liftoff_time: Option<f64>,
+    pub sim_liftoff_time: Option<f64>,
+    /// HIL minus simulation (s).
+    pub liftoff_difference: Option<f64>,
+}
+
+/// Steps the simulation to each of the HIL run's times (while it runs;
+/// the paper's contact model ends at the first landing) and compares.
+pub fn compare(cfg: Config, hil: &[HilRow]) -> Result<Comparison, String> {
+    let mut sim = Stepper::new(cfg).map_err(|e| e.to_string())?;
+    let mut pairs = Vec::with_capacity(hil.len());
+    let mut sim_lift = None;
+    for r in hil {
+        if r.time > sim.time() {
+            if sim.terminated() {
+                break;
+            }
+            sim.advance(r.time - sim.time())
+                .map_err(|e| e.to_string())?;
+            if sim_lift.is_none() {
+                sim_lift = sim
+                    .new_events()
+                    .iter()
+                    .find(|e| e.kind == EventKind::Liftoff)
+                    .map(|e| e.outputs.time);
+            }
+        }
+        if sim.time() < r.time {
+            break; // the simulation ended before this row
+        }
+        let o = sim.outputs();
+        pairs.push(Pair {
+            time: r.time,
+            hil_psi_dot: r.psi_dot,
+            sim_psi_dot: o.psi_dot,
+            hil_i_q: r.i_q,
+            sim_i_q: o.i_q,
+        });
+    }
+    let n = pairs.len().max(1) as f64;
+    let stat = |f: fn(&Pair) -> f64| {
+        let max = pairs.iter().map(|p| f(p).abs()).fold(0.0, f64::max);
+        let rms = (pairs.iter().map(|p| f(p).powi(2)).sum::<f64>() / n).sqrt();
+        (max, rms)
+    };
+    let (max_abs_psi_dot, rms_psi_dot) = stat(|p| p.hil_psi_dot - p.sim_psi_dot);
+    let (max_abs_i_q, rms_i_q) = stat(|p| p.hil_i_q - p.sim_i_q);
+    let hil_lift = hil
+        .iter()
+        .find(|r| r.phase == Phase::Flight as i32)
+        .map(|r| r.time);
+    Ok(Comparison {
+        rows: pairs.len(),
+        pairs,
+        max_abs_psi_dot,
+        rms_psi_dot,
+        max_abs_i_q,
+        rms_i_q,
+        hil_liftoff_time: hil_lift,
+        sim_liftoff_time: sim_lift,
+        liftoff_difference: hil_lift.zip(sim_lift).map(|(a, b)| a - b),
+    })
+}
+
+type Get = fn(&Pair) -> f64;
+
+/// Three panels over time: psi_dot of both runs, I_q of both runs, and
+/// the differences (HIL − simulation).
+pub fn plot(c: &Comparison, path: &Path) -> Result<(), String> {
+    if c.pairs.len() < 2 {
+        return Err("nothing to plot".into());
+    }
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let root = SVGBackend::new(path, (1000, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let areas = root.split_evenly((3, 1));
+    let (t0, t1) = (c.pairs[0].time, c.pairs[c.pairs.len() - 1].time);
+    let panels: [(&str, &str, Vec<(&str, Get, RGBColor)>); 3] = [
+        (
+            "psi_dot",
+            "rad/s",
+            vec![
+                ("HIL", |p| p.hil_psi_dot, RED),
+                ("simulation", |p| p.sim_psi_dot, BLUE),
+            ],
+        ),
+        (
+            "I_q",
+            "A",
+            vec![
+                ("HIL", |p| p.hil_i_q, RED),
+                ("simulation", |p| p.sim_i_q, BLUE),
+            ],
+        ),
+        (
+            "HIL − simulation",
+            "rad/s, A",
+            vec![
+                ("psi_dot", |p| p.hil_psi_dot - p.sim_psi_dot, RED),
+                ("I_q", |p| p.hil_i_q - p.sim_i_q, BLUE),
+            ],
+        ),
+    ];
+    for (area, (title, unit, series)) in areas.iter().zip(panels) {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (_, g, _) in &series {
+            for p in &c.pairs {
+                lo = lo.min(g(p));
+                hi = hi.max(g(p));
+            }
+        }
+        let pad = ((hi - lo) * 0.05).max(1e-9);
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc(unit)
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (name, g, colour) in series {
+            chart
+                .draw_series(LineSeries::new(
+                    c.pairs.iter().map(|p| (p.time, g(p))),
+                    colour,
+                ))
+                .map_err(|e| err(&e))?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], colour));
+        }
+        for (t, colour) in [(c.hil_liftoff_time, RED), (c.sim_liftoff_time, BLUE)] {
+            if let Some(t) = t {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        [(t, lo - pad), (t, hi + pad)],
+                        colour.mix(0.4),
+                    )))
+                    .map_err(|e| err(&e))?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))
+}
+
+pub fn config_from(args: &CompareArgs) -> Result<Config, String> {
+    let mut cfg = Config {
+        reference: Reference::Profile(match args.reference {
+            ReferenceArg::VerticalJump => Profile::VerticalJump,
+            ReferenceArg::HorizontalJump => Profile::HorizontalJump,
+        }),
+        control: ControlMode::Velocity,
+        ..Config::default()
+    };
+    apply_sets(&mut cfg, &args.set, false)?;
+    Ok(cfg)
+}
+
+pub fn run(args: &CompareArgs) -> Result<(), String> {
+    let cfg = config_from(args)?;
+    let text = std::fs::read_to_string(&args.hil)
+        .map_err(|e| format!("--hil {}: {e}", args.hil.display()))?;
+    let rows = parse_hil_csv(&text).map_err(|e| format!("--hil {}: {e}", args.hil.display()))?;
+    let c = compare(cfg, &rows)?;
+    if let Some(p) = &args.plot {
+        plot(&c, p)?;
+    }
+    let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.4}"));
+    eprintln!(
+        "{} rows: psi_dot max |HIL − sim| {:.4} rad/s (rms {:.4}); I_q max {:.4} A (rms {:.4}); \
+         lift-off HIL {} s, simulation {} s, difference {} s",
+        c.rows,
+        c.max_abs_psi_dot,
+        c.rms_psi_dot,
+        c.max_abs_i_q,
+        c.rms_i_q,
+        fmt(c.hil_liftoff_time),
+        fmt(c.sim_liftoff_time),
+        fmt(c.liftoff_difference)
+    );
+    let json = serde_json::to_string_pretty(&c).expect("the comparison serializes");
+    match args.summary_json.as_deref() {
+        Some("-") => println!("{json}"),
+        Some(f) => std::fs::write(f, json + "\n").map_err(|e| format!("{f}: {e}"))?,
+        None => {}
+    }
+    Ok(())
+}
