@@ -7,6 +7,7 @@ mod common;
 
 use common::{emulator, lenient, paper_options, serial, vertical_jump, TICK};
 use std::time::{Duration, Instant};
+use wheelbot::cli::compare;
 use wheelbot::control::tinymovr_loop::TICKS_PER_RAD;
 use wheelbot::control::{ControlMode, Reference};
 use wheelbot::physics::Params;
@@ -64,6 +65,8 @@ fn hil_vertical_jump_at_1_khz_follows_the_driver_loop_simulation() {
     let h = 1e-3;
     let mut hil_lift = None;
     let (mut worst_psi_dot, mut max_psi_ddot, mut last_psi_dot) = (0.0f64, 0.0f64, 0.0);
+    // The run as `hil-run --csv` writes it, for `wheelbot compare`.
+    let mut csv = String::from("time,x,y,phi,psi,psi_dot,psi_dot_target,I_q,tau,lambda_2,phase\n");
     while !hil.terminated() && hil.time() < 6.0 {
         if let Err(e) = hil.advance(h) {
             let t = hil.time();
@@ -77,6 +80,20 @@ fn hil_vertical_jump_at_1_khz_follows_the_driver_loop_simulation() {
             sim.advance(h).unwrap();
         }
         let (a, b) = (hil.outputs(), sim.outputs());
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{}\n",
+            a.time,
+            a.x,
+            a.y,
+            a.phi,
+            a.psi,
+            a.psi_dot,
+            a.psi_dot_target,
+            a.i_q,
+            a.tau,
+            a.lambda_2,
+            a.phase as i32
+        ));
         if hil_lift.is_none() && a.jumps > 0 {
             hil_lift = Some(a.time);
         }
@@ -146,6 +163,16 @@ fn hil_vertical_jump_at_1_khz_follows_the_driver_loop_simulation() {
     assert_eq!(e.state, STATE_IDLE);
     assert_eq!(e.watchdog_trips, 0);
     eprintln!("HIL on memory bus: {stats}");
+    // `wheelbot compare` on the same run sees the same: its lift-offs are
+    // the ones found here, and its largest psi_dot difference (over the
+    // whole run, the jump included) is at least the one before 5 s.
+    let rows = compare::parse_hil_csv(&csv).unwrap();
+    let c = compare::compare(driver_sim(), &rows).unwrap();
+    eprintln!("wheelbot compare: {}", serde_json::to_string(&c).unwrap());
+    assert_eq!(c.hil_liftoff_time, Some(lift));
+    assert_eq!(c.sim_liftoff_time, Some(sim_lift));
+    assert!(c.max_abs_psi_dot >= worst_psi_dot);
+    assert!(c.rows > 5000);
 }
 
 #[test]

@@ -172,6 +172,12 @@ pub fn compare(cfg: Config, hil: &[HilRow]) -> Result<Comparison, String> {
 }
 
 type Get = fn(&Pair) -> f64;
+/// A panel: title, unit, and its curves (name, value, colour).
+type PanelSpec = (
+    &'static str,
+    &'static str,
+    Vec<(&'static str, Get, RGBColor)>,
+);
 
 /// Three panels over time: psi_dot of both runs, I_q of both runs, and
 /// the differences (HIL − simulation).
@@ -184,7 +190,7 @@ pub fn plot(c: &Comparison, path: &Path) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let areas = root.split_evenly((3, 1));
     let (t0, t1) = (c.pairs[0].time, c.pairs[c.pairs.len() - 1].time);
-    let panels: [(&str, &str, Vec<(&str, Get, RGBColor)>); 3] = [
+    let panels: [PanelSpec; 3] = [
         (
             "psi_dot",
             "rad/s",
