@@ -203,3 +203,49 @@ fn bad_values_and_files_get_clear_errors() {
         assert!(!out.exists(), "{extra:?} wrote output");
     }
 }
+
+#[test]
+fn compare_sets_a_run_against_the_driver_loop_simulation() {
+    let dir = tempfile::tempdir().unwrap();
+    let (run, plot) = (dir.path().join("run.csv"), dir.path().join("c.svg"));
+    // A "HIL run" that is the simulation itself (same reference, same
+    // control_mode = 2): compare must find no difference and the same
+    // lift-off, whatever grid (the CSV has exact event rows) it reads.
+    let o = wheelbot(&[
+        "simulate",
+        "--reference",
+        "vertical-jump",
+        "--set",
+        "contact_model=0",
+        "--set",
+        "control_mode=2",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wheelbot(&[
+        "compare",
+        "--hil",
+        run.to_str().unwrap(),
+        "--set",
+        "contact_model=0",
+        "--plot",
+        plot.to_str().unwrap(),
+        "--summary-json",
+        "-",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let num = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("{k}: {s}"));
+    // The CSV's values are printed with enough digits to read back the
+    // same f64s, and the trajectory does not depend on the grid.
+    assert!(num("max_abs_psi_dot") < 1e-6, "{s}");
+    assert!(num("max_abs_i_q") < 1e-6, "{s}");
+    assert!(num("liftoff_difference").abs() < 1e-9, "{s}");
+    assert!(std::fs::metadata(&plot).unwrap().len() > 1000);
+    // A file without the columns is refused by name.
+    std::fs::write(&run, "time,psi_dot\n0,0\n").unwrap();
+    let o = wheelbot(&["compare", "--hil", run.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("`I_q`"));
+}

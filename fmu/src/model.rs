@@ -843,4 +843,30 @@ mod tests {
         assert_eq!(n[0] as usize, landings);
         assert!(real(&m, "impact_loss") > 0.0 && real(&m, "friction_loss") > 0.0);
     }
+
+    #[test]
+    fn control_mode_2_runs_the_driver_loop_through_the_fmu() {
+        // The driver's loop with its gains set through the variable table:
+        // with the observer bypassed and no ramp, a set-point step of
+        // psi_dot_ref gives, in the first period, the P part alone:
+        // I_q = vel_p_gain · (ticks/rad) · psi_dot_ref.
+        let mut m = Model::new();
+        m.set_integers(&[vr("control_mode"), vr("contact_model")], &[2, 0])
+            .unwrap();
+        m.set_reals(&[vr("vel_increment"), vr("observer_bw")], &[0.0, 0.0])
+            .unwrap();
+        m.setup_experiment(None, 0.0, None).unwrap();
+        m.enter_initialization_mode();
+        m.exit_initialization_mode().unwrap();
+        m.set_reals(&[vr("psi_dot_ref")], &[1.0]).unwrap();
+        let ts = wheelbot::control::tinymovr_loop::TS;
+        m.do_step(0.0, ts).unwrap();
+        let p = Params::default();
+        let expect = p.vel_p_gain * wheelbot::control::tinymovr_loop::TICKS_PER_RAD;
+        let iq = real(&m, "I_q");
+        assert!((iq - expect).abs() < 1e-12 * expect, "{iq} vs {expect}");
+        assert!(Model::new()
+            .set_integers(&[vr("control_mode")], &[3])
+            .is_err());
+    }
 }

@@ -77,10 +77,15 @@ pub fn parse_hil_csv(text: &str) -> Result<Vec<HilRow>, String> {
             i_q: num(ci)?,
             phase: num(cp)? as i32,
         };
-        if rows.last().is_some_and(|r| row.time <= r.time) {
-            return Err(format!("line {}: time does not increase", i + 1));
+        match rows.last() {
+            Some(r) if row.time < r.time => {
+                return Err(format!("line {}: time goes back", i + 1));
+            }
+            // A repeated time (an event row on the grid): the first row
+            // stands for it.
+            Some(r) if row.time == r.time => {}
+            _ => rows.push(row),
         }
-        rows.push(row);
     }
     if rows.is_empty() {
         return Err("no rows".into());

@@ -753,6 +753,15 @@ impl Stepper {
                 && p.counters.impact_loss.is_finite()
                 && p.counters.impact_loss >= 0.0
                 && p.y[ix::FRICTION] >= 0.0
+                && p.mode.iq.is_finite()
+                && [
+                    p.drive.ramp,
+                    p.drive.integrator,
+                    p.drive.pos_est,
+                    p.drive.vel_est,
+                ]
+                .iter()
+                .all(|x| x.is_finite())
                 && (self.cfg.contact == ContactModel::Full
                     || matches!(p.mode.contact, Contact::Rolling | Contact::Flight))
         };
