@@ -73,7 +73,8 @@ fn capabilities_experiment_and_guid() {
     }
     let de = get("DefaultExperiment");
     assert_eq!(de["startTime"].parse::<f64>().unwrap(), 0.0);
-    assert_eq!(de["stopTime"].parse::<f64>().unwrap(), 6.0);
+    // The full contact model's repeated jumps are shown to 8 s.
+    assert_eq!(de["stopTime"].parse::<f64>().unwrap(), 8.0);
     assert_eq!(de["stepSize"].parse::<f64>().unwrap(), 1e-3);
     let cats: Vec<&str> = els
         .iter()
