@@ -289,7 +289,11 @@ fn benches(c: &mut Criterion) {
         for _ in 0..n {
             s.advance(1e-3).unwrap();
         }
-        assert_eq!(s.outputs().phase, Phase::Slipping, "slides through the bench");
+        assert_eq!(
+            s.outputs().phase,
+            Phase::Slipping,
+            "slides through the bench"
+        );
     }
     let rolling_full = {
         let mut s = Stepper::new(full(1e-9)).unwrap();

@@ -9,6 +9,8 @@
 
 pub mod cli;
 pub mod control;
+#[cfg(feature = "design")]
+pub mod design;
 pub mod integrator;
 pub mod physics;
 pub mod sim;

@@ -20,6 +20,9 @@ struct Cli {
 enum Command {
     /// Simulate a reference profile until the first landing; write CSV, plot, summary.
     Simulate(SimulateArgs),
+    /// Find the reference that jumps highest or farthest under the model's limits.
+    #[cfg(feature = "design")]
+    Optimize(wheelbot::cli::optimize::OptimizeArgs),
     /// Serve an FMU (default: the built WheelPendulum.fmu) on Zenoh (`wheelbot bridge --help`).
     #[command(disable_help_flag = true)]
     Bridge(handover::Forwarded),
@@ -32,6 +35,8 @@ fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Simulate(a) => simulate(a),
+        #[cfg(feature = "design")]
+        Command::Optimize(a) => wheelbot::cli::optimize::optimize(a),
         Command::Bridge(a) => handover::run("bridge", a),
         Command::ProxyFmu(a) => handover::run("proxy-fmu", a),
     };
