@@ -23,6 +23,9 @@ enum Command {
     /// Find the reference that jumps highest or farthest under the model's limits.
     #[cfg(feature = "design")]
     Optimize(wheelbot::cli::optimize::OptimizeArgs),
+    /// Run a grid or a Latin hypercube of parameters in parallel: one CSV row per run.
+    #[cfg(feature = "design")]
+    Sweep(wheelbot::cli::sweep::SweepArgs),
     /// Serve an FMU (default: the built WheelPendulum.fmu) on Zenoh (`wheelbot bridge --help`).
     #[command(disable_help_flag = true)]
     Bridge(handover::Forwarded),
@@ -37,6 +40,8 @@ fn main() {
         Command::Simulate(a) => simulate(a),
         #[cfg(feature = "design")]
         Command::Optimize(a) => wheelbot::cli::optimize::optimize(a),
+        #[cfg(feature = "design")]
+        Command::Sweep(a) => wheelbot::cli::sweep::sweep(a),
         Command::Bridge(a) => handover::run("bridge", a),
         Command::ProxyFmu(a) => handover::run("proxy-fmu", a),
     };

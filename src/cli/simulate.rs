@@ -1,6 +1,6 @@
 //! `wheelbot simulate`: run a reference profile, write CSV, SVG and summary.
 
-use super::{plot, run};
+use super::{animate, plot, run};
 use crate::control::{ControlMode, Profile, Reference, Table};
 use crate::physics::Params;
 use crate::sim::{Config, ContactModel};
@@ -54,6 +54,13 @@ pub struct SimulateArgs {
     /// at the first landing.
     #[arg(long, default_value_t = 8.0)]
     pub t_end: f64,
+    /// A self-contained HTML animation of the run (opens from the file in
+    /// any browser; `?t=5.3` in the URL shows one instant).
+    #[arg(long, value_name = "FILE")]
+    pub animate: Option<PathBuf>,
+    /// Playback speed of the animation: 1 real time, 0.1 ten times slower.
+    #[arg(long, default_value_t = 1.0)]
+    pub animate_speed: f64,
 }
 
 /// The Integer settings `--set` accepts besides the Real parameters.
@@ -161,6 +168,7 @@ pub fn config_from(args: &SimulateArgs) -> Result<Config, String> {
 pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
     let cfg = config_from(args)?;
     let r = cfg.params.r;
+    let params = cfg.params;
     let result = run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string())?;
     let io = |p: &std::path::Path, e: std::io::Error| format!("{}: {e}", p.display());
 
@@ -180,6 +188,17 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
         if !result.summary.flights.is_empty() {
             plot::jumps_figure(&result.rows, &result.summary.flights, r, &jumps_path(p))?;
         }
+    }
+    if let Some(p) = &args.animate {
+        if !(args.animate_speed.is_finite() && args.animate_speed > 0.0) {
+            return Err(format!(
+                "--animate-speed: must be positive, got {}",
+                args.animate_speed
+            ));
+        }
+        create_parent(p)?;
+        let page = animate::html(&result.rows, &params, args.animate_speed);
+        std::fs::write(p, page).map_err(|e| io(p, e))?;
     }
     let json = serde_json::to_string_pretty(&result.summary).expect("summary serializes");
     match args.summary_json.as_deref() {

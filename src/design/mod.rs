@@ -10,6 +10,7 @@
 pub mod family;
 pub mod objective;
 pub mod search;
+pub mod sweep;
 
 pub use family::{Family, Parametrisation};
 pub use objective::{evaluate, Evaluation, Objective, Term};

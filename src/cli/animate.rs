@@ -1,0 +1,125 @@
+//! `--animate FILE`: the run as one self-contained HTML page (the data
+//! inlined as JSON, an SVG drawn by a small script) that plays in any
+//! browser from the file, with no server: the hoop and a mark on its rim,
+//! the pendulum arm and mass, the contact point, the trace of the centre
+//! of mass, the time.
+//!
+//! URL parameters: `?t=5.3` shows that instant and holds it (for stills
+//! and for the browser test); `?speed=0.1` overrides the playback speed the
+//! page was written with (1 = real time).
+
+use super::run::Row;
+use crate::physics::Params;
+use crate::sim::Phase;
+
+/// At most this many frames are inlined (about 60 kB of numbers each way):
+/// the 1 ms grid of an 8 s run is thinned to every few ms.
+const MAX_FRAMES: usize = 4000;
+
+/// The page for `rows` of a run with parameters `p`, playing at `speed`
+/// times real time.
+pub fn html(rows: &[Row], p: &Params, speed: f64) -> String {
+    let grid: Vec<&Row> = rows.iter().filter(|r| r.event.is_none()).collect();
+    let every = grid.len().div_ceil(MAX_FRAMES).max(1);
+    let frames: Vec<&Row> = grid.iter().step_by(every).copied().collect();
+    let col = |f: &dyn Fn(&Row) -> f64| -> String {
+        let v: Vec<String> = frames.iter().map(|r| format!("{:.5}", f(r))).collect();
+        format!("[{}]", v.join(","))
+    };
+    let data = format!(
+        "{{\"R\":{},\"l_p\":{},\"speed\":{},\"t\":{},\"x\":{},\"y\":{},\"phi\":{},\"theta\":{},\"xc\":{},\"yc\":{},\"air\":{}}}",
+        p.r,
+        p.l_p,
+        speed,
+        col(&|r| r.outputs.time),
+        col(&|r| r.outputs.x),
+        col(&|r| r.outputs.y),
+        col(&|r| r.outputs.phi),
+        col(&|r| r.outputs.theta),
+        col(&|r| r.outputs.x_com),
+        col(&|r| r.outputs.y_com),
+        col(&|r| f64::from(u8::from(r.outputs.phase == Phase::Flight))),
+    );
+    TEMPLATE.replace("/*DATA*/", &data)
+}
+
+const TEMPLATE: &str = r##"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>wheelbot run</title>
+<style>
+body{font-family:sans-serif;margin:0;background:#fff}
+#bar{padding:6px 10px;font-size:14px}
+svg{display:block;width:100vw;height:calc(100vh - 40px)}
+</style></head><body>
+<div id="bar"><button id="play">pause</button> <span id="clock"></span></div>
+<svg id="view" xmlns="http://www.w3.org/2000/svg">
+ <g id="world">
+  <line id="ground" stroke="#555" stroke-width="0.004"/>
+  <polyline id="trace" fill="none" stroke="#1f77b4" stroke-width="0.003"/>
+  <circle id="hoop" fill="none" stroke="#ff0000" stroke-width="0.008"/>
+  <line id="rim" stroke="#ff0000" stroke-width="0.006"/>
+  <line id="arm" stroke="#000" stroke-width="0.006"/>
+  <circle id="mass" r="0.012" fill="#00a000"/>
+  <circle id="contact" r="0.008" fill="#ff9900"/>
+ </g>
+</svg>
+<script>
+"use strict";
+const D = /*DATA*/;
+const q = new URLSearchParams(location.search);
+const speed = q.has("speed") ? parseFloat(q.get("speed")) : D.speed;
+const fixed = q.has("t") ? parseFloat(q.get("t")) : null;
+const n = D.t.length, R = D.R, T0 = D.t[0], T1 = D.t[n - 1];
+// A fixed camera over the whole run (x right, height up; the ground at 0,
+// the hoop centre at y + R), so that motion shows as motion.
+const xs = D.x.concat(D.xc), x0 = Math.min(...xs) - 2 * R, x1 = Math.max(...xs) + 2 * R;
+const h1 = Math.max(...D.y) + 3 * R;
+const $ = id => document.getElementById(id);
+$("view").setAttribute("viewBox", `${x0} ${-h1} ${x1 - x0} ${h1 + 0.1 * R}`);
+$("view").setAttribute("preserveAspectRatio", "xMidYMid meet");
+$("world").setAttribute("transform", "scale(1,-1)");
+const g = $("ground"); g.setAttribute("x1", x0); g.setAttribute("x2", x1); g.setAttribute("y1", 0); g.setAttribute("y2", 0);
+$("hoop").setAttribute("r", R);
+function index(t) { // last frame at or before t
+  let lo = 0, hi = n - 1;
+  if (t <= D.t[0]) return 0;
+  while (lo < hi) { const m = (lo + hi + 1) >> 1; if (D.t[m] <= t) lo = m; else hi = m - 1; }
+  return lo;
+}
+function set(el, a) { for (const k in a) el.setAttribute(k, a[k]); }
+function draw(t) {
+  const i = index(t), x = D.x[i], y = D.y[i] + R, ph = D.phi[i], th = D.theta[i];
+  set($("hoop"), {cx: x, cy: y});
+  // A mark fixed on the rim: at the bottom when phi = 0, turning with phi
+  // in the sense that rolls towards +x (the model's convention).
+  set($("rim"), {x1: x, y1: y, x2: x - R * Math.sin(ph), y2: y - R * Math.cos(ph)});
+  const xp = x - D.l_p * Math.sin(th), yp = y - D.l_p * Math.cos(th);
+  set($("arm"), {x1: x, y1: y, x2: xp, y2: yp});
+  set($("mass"), {cx: xp, cy: yp});
+  set($("contact"), {cx: x, cy: 0, visibility: D.air[i] ? "hidden" : "visible"});
+  const pts = [];
+  const step = Math.max(1, Math.floor(i / 1500));
+  for (let k = 0; k <= i; k += step) pts.push(D.xc[k] + "," + (D.yc[k] + R));
+  pts.push(D.xc[i] + "," + (D.yc[i] + R));
+  $("trace").setAttribute("points", pts.join(" "));
+  $("clock").textContent = `t = ${D.t[i].toFixed(3)} s  (x ${speed} real time)` + (D.air[i] ? "  in flight" : "");
+  document.body.dataset.t = D.t[i];
+  document.body.dataset.hoopX = x;
+  document.body.dataset.hoopY = y;
+}
+let playing = fixed === null, start = null, offset = fixed === null ? T0 : fixed;
+$("play").textContent = playing ? "pause" : "play";
+$("play").onclick = () => { playing = !playing; start = null; $("play").textContent = playing ? "pause" : "play"; if (playing) requestAnimationFrame(tick); };
+function tick(now) {
+  if (!playing) return;
+  if (start === null) start = now - 0;
+  let t = offset + (now - start) / 1000 * speed;
+  if (t > T1) { offset = T0; start = now; t = T0; }
+  draw(t);
+  if (!playing) offset = t;
+  requestAnimationFrame(tick);
+}
+$("play").addEventListener("click", () => { if (!playing) offset = parseFloat(document.body.dataset.t); });
+draw(offset);
+if (playing) requestAnimationFrame(tick);
+</script></body></html>
+"##;

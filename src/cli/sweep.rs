@@ -1,0 +1,276 @@
+//! `wheelbot sweep`: one `simulate` run per sample of the model's
+//! parameters (a grid or a Latin hypercube), in parallel, one CSV row each,
+//! and a line plot or heat map of one figure.
+
+use super::run;
+use super::simulate::{config_from, ReferenceArg, SimulateArgs};
+use crate::design::sweep::{figures, grid, latin_hypercube, Vary, FIGURES};
+use clap::Args;
+use plotters::prelude::*;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// NAME=LO:HI:N (a grid axis of N values) or, with --lhs, NAME=LO:HI.
+    /// Any parameter `--set` takes. Repeatable.
+    #[arg(long = "vary", value_name = "NAME=LO:HI[:N]", required = true)]
+    pub vary: Vec<String>,
+    /// A Latin hypercube of this many samples instead of the grid.
+    #[arg(long, value_name = "N")]
+    pub lhs: Option<usize>,
+    /// Seed of the Latin hypercube.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(
+        long,
+        value_enum,
+        default_value = "vertical-jump",
+        conflicts_with = "reference_file"
+    )]
+    pub reference: ReferenceArg,
+    #[arg(long, value_name = "FILE")]
+    pub reference_file: Option<PathBuf>,
+    /// Fixed settings of every run, as on `simulate`.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    #[arg(long, default_value_t = 1e-3)]
+    pub dt: f64,
+    #[arg(long, default_value_t = 8.0)]
+    pub t_end: f64,
+    #[arg(long, default_value = "sweep.csv")]
+    pub out: PathBuf,
+    /// SVG of `--figure`: over one parameter a line, over two a heat map
+    /// (grid) or coloured points (Latin hypercube).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// The figure to plot (a column of the CSV).
+    #[arg(long, default_value = "apex_body_lengths")]
+    pub figure: String,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// The value as `--set` would be given it (shortest round trip: the same
+/// f64 as the sweep used).
+fn set_of(name: &str, v: f64) -> String {
+    format!("{name}={v}")
+}
+
+/// The `simulate` arguments of one sample.
+pub fn sample_args(args: &SweepArgs, axes: &[Vary], p: &[f64]) -> SimulateArgs {
+    let mut set = args.set.clone();
+    set.extend(axes.iter().zip(p).map(|(a, &v)| set_of(&a.name, v)));
+    SimulateArgs {
+        reference: args.reference,
+        reference_file: args.reference_file.clone(),
+        set,
+        out: PathBuf::new(),
+        plot: None,
+        summary_json: None,
+        dt: args.dt,
+        t_end: args.t_end,
+        animate: None,
+        animate_speed: 1.0,
+    }
+}
+
+/// The samples and, for each, its figures or the reason the run failed.
+pub type Rows = Vec<(Vec<f64>, Result<Vec<Option<f64>>, String>)>;
+
+pub fn run_sweep(args: &SweepArgs) -> Result<(Vec<Vary>, Rows), String> {
+    let axes: Vec<Vary> = args
+        .vary
+        .iter()
+        .map(|s| Vary::parse(s))
+        .collect::<Result<_, _>>()?;
+    let samples = match args.lhs {
+        Some(n) => {
+            if n == 0 {
+                return Err("--lhs: at least one sample".into());
+            }
+            latin_hypercube(&axes, n, args.seed)
+        }
+        None => {
+            if let Some(a) = axes.iter().find(|a| a.n.is_none()) {
+                return Err(format!("--vary {}: a grid axis needs LO:HI:N", a.name));
+            }
+            grid(&axes)
+        }
+    };
+    // Refuse bad names and values before any run.
+    for p in [samples.first(), samples.last()].into_iter().flatten() {
+        config_from(&sample_args(args, &axes, p))?;
+    }
+    let one = |p: &Vec<f64>| {
+        let r = config_from(&sample_args(args, &axes, p))
+            .and_then(|cfg| run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string()));
+        (p.clone(), r.map(|r| figures(&r.summary)))
+    };
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = args.threads {
+        pool = pool.num_threads(n);
+    }
+    let pool = pool.build().map_err(|e| format!("--threads: {e}"))?;
+    // An indexed parallel map: rows come back in sample order.
+    let rows = pool.install(|| samples.par_iter().map(one).collect());
+    Ok((axes, rows))
+}
+
+pub fn csv(axes: &[Vary], rows: &Rows) -> String {
+    let mut s: String = axes
+        .iter()
+        .map(|a| a.name.as_str())
+        .chain(FIGURES)
+        .chain(["error"])
+        .collect::<Vec<_>>()
+        .join(",");
+    s.push('\n');
+    for (p, r) in rows {
+        let mut cols: Vec<String> = p.iter().map(|v| v.to_string()).collect();
+        match r {
+            Ok(f) => {
+                cols.extend(f.iter().map(|v| v.map_or(String::new(), |v| v.to_string())));
+                cols.push(String::new());
+            }
+            Err(e) => {
+                cols.extend(FIGURES.iter().map(|_| String::new()));
+                cols.push(format!("\"{}\"", e.replace('"', "'")));
+            }
+        }
+        s.push_str(&cols.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+pub fn sweep(args: &SweepArgs) -> Result<(), String> {
+    let fig = FIGURES
+        .iter()
+        .position(|f| *f == args.figure)
+        .ok_or_else(|| format!("--figure: one of {}", FIGURES.join(", ")))?;
+    let (axes, rows) = run_sweep(args)?;
+    std::fs::write(&args.out, csv(&axes, &rows))
+        .map_err(|e| format!("{}: {e}", args.out.display()))?;
+    if let Some(p) = &args.plot {
+        let pts: Vec<(Vec<f64>, f64)> = rows
+            .iter()
+            .filter_map(|(p, r)| Some((p.clone(), r.as_ref().ok()?[fig]?)))
+            .collect();
+        match axes.len() {
+            1 => line_plot(&axes[0].name, &args.figure, &pts, p),
+            2 => map_plot(&axes, &args.figure, &pts, args.lhs.is_none(), p),
+            _ => Err("--plot: vary one or two parameters".into()),
+        }?;
+    }
+    let failed = rows.iter().filter(|(_, r)| r.is_err()).count();
+    eprintln!(
+        "{} runs ({failed} failed) -> {}",
+        rows.len(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    if lo < hi {
+        (lo, hi)
+    } else {
+        // One value (or none): a unit span around it.
+        let c = if lo.is_finite() { lo } else { 0.0 };
+        (c - 0.5, c + 0.5)
+    }
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+fn line_plot(x: &str, fig: &str, pts: &[(Vec<f64>, f64)], path: &Path) -> Result<(), String> {
+    let root = SVGBackend::new(path, (800, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (x0, x1) = span(pts.iter().map(|p| p.0[0]));
+    let (y0, y1) = span(pts.iter().map(|p| p.1));
+    let mut c = ChartBuilder::on(&root)
+        .caption(format!("{fig} over {x}"), ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    c.configure_mesh()
+        .x_desc(x)
+        .y_desc(fig)
+        .draw()
+        .map_err(err)?;
+    let mut s: Vec<(f64, f64)> = pts.iter().map(|p| (p.0[0], p.1)).collect();
+    s.sort_by(|a, b| a.0.total_cmp(&b.0));
+    c.draw_series(LineSeries::new(s.clone(), &BLUE))
+        .map_err(err)?;
+    c.draw_series(s.iter().map(|&p| Circle::new(p, 3, BLUE.filled())))
+        .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// Blue (low) to yellow (high).
+fn colour(u: f64) -> RGBColor {
+    let u = u.clamp(0.0, 1.0);
+    let l = |a: f64, b: f64| (a + (b - a) * u) as u8;
+    RGBColor(l(40.0, 250.0), l(40.0, 220.0), l(140.0, 30.0))
+}
+
+fn map_plot(
+    axes: &[Vary],
+    fig: &str,
+    pts: &[(Vec<f64>, f64)],
+    is_grid: bool,
+    path: &Path,
+) -> Result<(), String> {
+    let root = SVGBackend::new(path, (900, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (v0, v1) = span(pts.iter().map(|p| p.1));
+    // Cells of a grid reach half a step either side of their point.
+    let half = |a: &Vary| match a.n {
+        Some(n) if n > 1 && is_grid => (a.hi - a.lo) / (n - 1) as f64 / 2.0,
+        _ => 0.0,
+    };
+    let (hx, hy) = (half(&axes[0]), half(&axes[1]));
+    let (x0, x1) = span([axes[0].lo - hx, axes[0].hi + hx].into_iter());
+    let (y0, y1) = span([axes[1].lo - hy, axes[1].hi + hy].into_iter());
+    let mut c = ChartBuilder::on(&root)
+        .caption(
+            format!("{fig}: {v0:.4} (blue) to {v1:.4} (yellow)"),
+            ("sans-serif", 20),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    c.configure_mesh()
+        .x_desc(axes[0].name.as_str())
+        .y_desc(axes[1].name.as_str())
+        .draw()
+        .map_err(err)?;
+    let u = |v: f64| (v - v0) / (v1 - v0);
+    if is_grid {
+        c.draw_series(pts.iter().map(|(p, v)| {
+            Rectangle::new(
+                [(p[0] - hx, p[1] - hy), (p[0] + hx, p[1] + hy)],
+                colour(u(*v)).filled(),
+            )
+        }))
+        .map_err(err)?;
+    } else {
+        c.draw_series(
+            pts.iter()
+                .map(|(p, v)| Circle::new((p[0], p[1]), 6, colour(u(*v)).filled())),
+        )
+        .map_err(err)?;
+    }
+    root.present().map_err(err)
+}
