@@ -169,6 +169,7 @@ fn optimized_reference_replays_to_the_same_flights() {
         "convergence.csv",
         "best_run.csv",
         "best.svg",
+        "best.html",
     ] {
         assert!(dir.join(f).exists(), "{f}");
     }

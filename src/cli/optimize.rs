@@ -59,7 +59,7 @@ pub struct OptimizeArgs {
     #[arg(long, default_value_t = 8.0)]
     pub t_end: f64,
     /// Directory for best_reference.csv, convergence.csv, summary.json,
-    /// best_run.csv and best.svg.
+    /// best_run.csv, best.svg and best.html (the animation, at 1/4 speed).
     #[arg(long, default_value = "optimize")]
     pub out_dir: PathBuf,
 }
@@ -282,6 +282,10 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
             &jumps_path(&svg),
         )?;
     }
+    write(
+        "best.html",
+        &super::animate::html(&best.rows, &prob.base.params, 0.25),
+    )?;
     let summary = serde_json::json!({
         "objective": prob.objective.name(),
         "family": format!("{:?}", prob.par.family),

@@ -155,9 +155,17 @@ pub struct Evaluation {
     pub end_time: f64,
 }
 
-/// Runs `cfg` on the output grid `k · dt` of `simulate` (so the events are
-/// those of `simulate`'s run) but keeps only the event rows, and stops once
-/// the objective is decided or at `t_end`.
+/// Grid points `simulate` would stop at that one `advance` of
+/// [`evaluate`] spans. The stepper's trajectory and events do not depend on
+/// the communication grid (it steps ahead and serves communication points
+/// from its dense output; `the_cheap_evaluation_equals_a_whole_run` checks
+/// it), so larger advances give the same flights for less bookkeeping; the
+/// lift-off surrogate is sampled every this many grid points.
+pub const GRID_POINTS_PER_ADVANCE: u64 = 10;
+
+/// Runs `cfg` to the flights of `simulate`'s run on the grid `k · dt`, but
+/// keeps only the event rows, advances [`GRID_POINTS_PER_ADVANCE`] grid
+/// points at a time, and stops once the objective is decided or at `t_end`.
 pub fn evaluate(cfg: Config, obj: &Objective, dt: f64, t_end: f64) -> Result<Evaluation, RunError> {
     let weight = cfg.params.m() * cfg.params.g;
     let r = cfg.params.r;
@@ -168,11 +176,11 @@ pub fn evaluate(cfg: Config, obj: &Objective, dt: f64, t_end: f64) -> Result<Eva
     let mut landings = 0usize;
     let mut flown = false;
     let n = (t_end / dt - 1e-9).ceil() as u64;
-    for k in 0..=n {
+    for k in 0..=n.div_ceil(GRID_POINTS_PER_ADVANCE) {
         let terminated = if k == 0 {
             false // the events at the start (a state that begins slipping)
         } else {
-            let target = (k as f64 * dt).min(t_end);
+            let target = ((k * GRID_POINTS_PER_ADVANCE) as f64 * dt).min(t_end);
             st.advance(target - st.time())
                 .map_err(RunError::Step)?
                 .terminated
