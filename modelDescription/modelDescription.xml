@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{fddaa7bf-678b-cd86-4767-950b2fd65bc6}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{3c73fd16-1587-5d5e-e5e4-b6a3c8d8c8f6}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -105,8 +105,11 @@
     <ScalarVariable name="max_steps" valueReference="18" description="Most integrator step attempts in one fmi2DoStep; when they run out the step ends early with fmi2Discard (fmi2LastSuccessfulTime says where)" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" max="100000000" start="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="reference" valueReference="10" description="Source of psi_dot_ref: 0 the input psi_dot_ref, 1 the paper&apos;s vertical jump, 2 the paper&apos;s horizontal jump" causality="parameter" variability="fixed" initial="exact">
-      <Integer min="0" max="2" start="0"/>
+    <ScalarVariable name="reference" valueReference="10" description="Source of psi_dot_ref: 0 the input psi_dot_ref, 1 the paper&apos;s vertical jump, 2 the paper&apos;s horizontal jump, 3 the table in reference_file" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="3" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference_file" valueReference="23" description="CSV file of a psi_dot reference table (rows time,psi_dot_ref, linear between rows, a repeated time a step: what `wheelbot simulate --reference-file` reads), used when reference = 3; read at fmi2ExitInitializationMode" causality="parameter" variability="fixed" initial="exact">
+      <String start=""/>
     </ScalarVariable>
     <ScalarVariable name="control_mode" valueReference="11" description="0 torque from the input tau_cmd, 1 proportional on psi_dot (the paper&apos;s controller)" causality="parameter" variability="fixed" initial="exact">
       <Integer min="0" max="1" start="1"/>
@@ -219,7 +222,6 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="21"/>
       <Unknown index="22"/>
       <Unknown index="23"/>
       <Unknown index="24"/>
@@ -242,14 +244,14 @@
       <Unknown index="41"/>
       <Unknown index="42"/>
       <Unknown index="43"/>
-      <Unknown index="49"/>
+      <Unknown index="44"/>
       <Unknown index="50"/>
       <Unknown index="51"/>
       <Unknown index="52"/>
       <Unknown index="53"/>
+      <Unknown index="54"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="21"/>
       <Unknown index="22"/>
       <Unknown index="23"/>
       <Unknown index="24"/>
@@ -272,11 +274,12 @@
       <Unknown index="41"/>
       <Unknown index="42"/>
       <Unknown index="43"/>
-      <Unknown index="49"/>
+      <Unknown index="44"/>
       <Unknown index="50"/>
       <Unknown index="51"/>
       <Unknown index="52"/>
       <Unknown index="53"/>
+      <Unknown index="54"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

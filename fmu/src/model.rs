@@ -9,7 +9,7 @@
 use crate::hil::{HilHandle, HilSettings};
 use crate::variables::{self, Causality, Range, Slot, VarType, Variable};
 use serde::{Deserialize, Serialize};
-use wheelbot::control::{ControlMode, Profile, Reference};
+use wheelbot::control::{ControlMode, Profile, Reference, Table};
 use wheelbot::physics::Params;
 use wheelbot::sim::{Config, ContactModel, Event, EventKind, Inputs, Outputs, StepError, Stepper};
 
@@ -92,6 +92,11 @@ pub struct Model {
     h_max: f64,
     max_steps: i32,
     reference: i32,
+    /// The `reference_file` parameter, and the table read from it at
+    /// fmi2ExitInitializationMode when `reference` = 3 (kept in the FMU
+    /// state, so that a restored state does not read the file again).
+    reference_file: String,
+    table: Option<Table>,
     control_mode: i32,
     contact_model: i32,
     inputs: Inputs,
@@ -157,6 +162,8 @@ impl Model {
             h_max: cfg.h_max,
             max_steps: i32::try_from(cfg.max_steps).expect("default fits"),
             reference: 0,
+            reference_file: String::new(),
+            table: None,
             control_mode: 1,
             contact_model: cfg.contact.code(),
             inputs: Inputs::default(),
@@ -189,7 +196,10 @@ impl Model {
     pub fn config(&self) -> Config {
         Config {
             params: self.params,
-            reference: reference_of(self.reference),
+            reference: match (self.reference, &self.table) {
+                (3, Some(t)) => Reference::Table(t.clone()),
+                _ => reference_of(self.reference),
+            },
             control: control_of(self.control_mode),
             // Stored only within its declared range (0 or 1).
             contact: ContactModel::from_code(self.contact_model).unwrap_or(ContactModel::Full),
@@ -216,6 +226,7 @@ impl Model {
             Slot::Hil => Value::Integer(i32::from(self.hil.enabled)),
             Slot::HilInterface => Value::String(self.hil.interface.clone()),
             Slot::HilCanLog => Value::String(self.hil.can_log.clone()),
+            Slot::ReferenceFile => Value::String(self.reference_file.clone()),
             Slot::HilNode => Value::Integer(self.hil.node),
             Slot::HilWatchdog => Value::Real(self.hil.watchdog),
             _ => return None,
@@ -391,6 +402,7 @@ impl Model {
             match lookup(vr, VarType::String)?.slot {
                 Slot::HilInterface => self.hil.interface = x.clone(),
                 Slot::HilCanLog => self.hil.can_log = x.clone(),
+                Slot::ReferenceFile => self.reference_file = x.clone(),
                 _ => unreachable!("the Strings are parameters"),
             }
         }
@@ -426,6 +438,14 @@ impl Model {
                     v.name,
                     self.stored(v)
                 ));
+            }
+        }
+        if let Some(t) = &self.table {
+            // A decoded state's rows have not been through Table's checks.
+            Table::new(t.rows().to_vec())
+                .map_err(|e| format!("the reference table of the state: {e}"))?;
+            if self.reference != 3 {
+                return Err("a reference table without reference = 3".into());
             }
         }
         if !(self.time.is_finite() && self.time >= 0.0) {
@@ -534,6 +554,11 @@ impl Model {
     /// variable) and builds the stepper at t = 0. On error the instance
     /// stays in Initialization Mode, so a master may correct and retry.
     pub fn exit_initialization_mode(&mut self) -> Res<()> {
+        self.table = if self.reference == 3 {
+            Some(self.read_table()?)
+        } else {
+            None
+        };
         let s = Stepper::with_inputs(self.config(), self.inputs).map_err(|e| e.to_string())?;
         if self.hil.enabled {
             self.plant_hil = crate::hil::connect(&self.hil, self.config())?;
@@ -542,6 +567,16 @@ impl Model {
         self.stepper = Some(s);
         self.mode = Mode::StepComplete;
         Ok(())
+    }
+
+    /// The table of `reference_file` (errors name the file and the line).
+    fn read_table(&self) -> Res<Table> {
+        if self.reference_file.is_empty() {
+            return Err("reference = 3 needs a table: set `reference_file`".into());
+        }
+        let f = &self.reference_file;
+        let text = std::fs::read_to_string(f).map_err(|e| format!("reference_file {f}: {e}"))?;
+        Table::parse_csv(&text).map_err(|e| format!("reference_file {f}: {e}"))
     }
 
     /// fmi2DoStep from `ccp` over `h`, holding the inputs. Events inside the
@@ -773,7 +808,7 @@ mod tests {
             .set_reals(&[vr("x")], &[1.0])
             .unwrap_err()
             .contains("output"));
-        assert!(m.set_integers(&[vr("reference")], &[3]).is_err());
+        assert!(m.set_integers(&[vr("reference")], &[4]).is_err());
         assert!(m.set_integers(&[vr("control_mode")], &[-1]).is_err());
         assert_eq!(m, before);
     }
@@ -844,5 +879,39 @@ mod tests {
         assert!(landings > 1, "{kinds:?}");
         assert_eq!(n[0] as usize, landings);
         assert!(real(&m, "impact_loss") > 0.0 && real(&m, "friction_loss") > 0.0);
+    }
+
+    #[test]
+    fn reference_three_reads_the_table_file() {
+        let dir = std::env::temp_dir().join(format!("wp-table-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("ref.csv");
+        std::fs::write(&f, "time,psi_dot_ref\n0,0\n1,-10\n1,50\n").unwrap();
+        let rf = vr("reference_file");
+        let mut m = Model::new();
+        m.set_integers(&[vr("reference")], &[3]).unwrap();
+        m.enter_initialization_mode();
+        // No file named: refused, and the instance can still be corrected.
+        assert!(m
+            .exit_initialization_mode()
+            .unwrap_err()
+            .contains("reference_file"));
+        m.set_strings(&[rf], &[dir.join("none.csv").display().to_string()])
+            .unwrap();
+        assert!(m.exit_initialization_mode().is_err());
+        std::fs::write(dir.join("bad.csv"), "0,0\n2,1\n1,1\n").unwrap();
+        m.set_strings(&[rf], &[dir.join("bad.csv").display().to_string()])
+            .unwrap();
+        assert!(m.exit_initialization_mode().unwrap_err().contains("line 3"));
+        m.set_strings(&[rf], &[f.display().to_string()]).unwrap();
+        m.exit_initialization_mode().unwrap();
+        assert_eq!(m.mode, Mode::StepComplete);
+        let table = Table::parse_csv(&std::fs::read_to_string(&f).unwrap()).unwrap();
+        assert_eq!(
+            m.stepper().unwrap().config().reference,
+            Reference::Table(table)
+        );
+        m.check_invariants().unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -21,8 +21,8 @@ use crate::model::{Model, Res};
 
 const MAGIC: [u8; 8] = *b"WPFMUST\0";
 /// Version 2: the step budget (`h_max`, `max_steps`) and the last step's
-/// status joined the state.
-const FORMAT: u32 = 2;
+/// status joined the state. Version 3: `reference_file` and its table.
+const FORMAT: u32 = 3;
 pub const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
 
 fn model_id() -> u64 {

@@ -84,6 +84,7 @@ pub enum Slot {
     HilNode,
     HilWatchdog,
     HilCanLog,
+    ReferenceFile,
     Measured,
 }
 
@@ -287,9 +288,19 @@ pub const VARIABLES: &[Variable] = &[
     int_param(
         "reference",
         10,
-        (0, 2),
-        "Source of psi_dot_ref: 0 the input psi_dot_ref, 1 the paper's vertical jump, 2 the paper's horizontal jump",
+        (0, 3),
+        "Source of psi_dot_ref: 0 the input psi_dot_ref, 1 the paper's vertical jump, 2 the paper's horizontal jump, 3 the table in reference_file",
         S::Reference,
+    ),
+    v(
+        "reference_file",
+        23,
+        T::String,
+        C::Parameter,
+        V::Fixed,
+        None,
+        "CSV file of a psi_dot reference table (rows time,psi_dot_ref, linear between rows, a repeated time a step: what `wheelbot simulate --reference-file` reads), used when reference = 3; read at fmi2ExitInitializationMode",
+        S::ReferenceFile,
     ),
     int_param(
         "control_mode",
