@@ -45,4 +45,6 @@ def run_cli(tmp_path, *args):
 
 @pytest.fixture(scope="session")
 def cli_vertical_jump(tmp_path_factory):
-    return run_cli(tmp_path_factory.mktemp("cli"), "--reference", "vertical-jump")
+    # The paper's model: the run ends at the first landing (the full
+    # contact model, the default, goes on bouncing).
+    return run_cli(tmp_path_factory.mktemp("cli"), "--reference", "vertical-jump", "--set", "contact_model=0")

@@ -29,10 +29,12 @@ def get_real(b, c, name):
     return x[0]
 
 
-def initialized(b, reference=1):
+def initialized(b, reference=1, contact_model=None):
     c = b.instantiate(b.guid)
     assert c
     assert b.fmi2SetInteger(c, vrs(b.vr["reference"]), 1, ints(reference)) == fmi2OK
+    if contact_model is not None:
+        assert b.fmi2SetInteger(c, vrs(b.vr["contact_model"]), 1, ints(contact_model)) == fmi2OK
     assert b.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == fmi2OK
     assert b.fmi2EnterInitializationMode(c) == fmi2OK
     assert b.fmi2ExitInitializationMode(c) == fmi2OK
@@ -146,7 +148,7 @@ def test_bad_parameter_is_named_at_exit_initialization(fmu):
 
 
 def test_run_ends_at_the_landing_with_discard_and_terminated(fmu):
-    c = initialized(fmu)
+    c = initialized(fmu, contact_model=0)  # the paper's model ends there
     h, t, status = 1e-3, 0.0, fmi2OK
     for k in range(1, 10000):
         status = fmu.fmi2DoStep(c, t, h, 1)
@@ -164,7 +166,7 @@ def test_run_ends_at_the_landing_with_discard_and_terminated(fmu):
     kinds = [e[4].split(" ")[0] for e in events]
     # The hoop centre circles the parabola of the centre of mass, so its
     # height can have more than one maximum (apex) in a flight.
-    assert kinds[0] == "lift-off" and kinds[-1] == "landing", kinds
+    assert kinds[0] == "liftoff" and kinds[-1] == "landing", kinds
     assert set(kinds[1:-1]) == {"apex"}, kinds
     assert fmu.fmi2DoStep(c, last[0], h, 1) == fmi2Error  # nothing after the end
     assert fmu.fmi2Terminate(c) == fmi2OK

@@ -35,7 +35,7 @@ def test_model_description_declares_the_interface(fmu_path):
 
 
 def test_vertical_jump_reproduces_the_cli_and_stops_at_the_landing(fmu_path, cli_vertical_jump):
-    r = simulate_fmu(fmu_path, start_values={"reference": 1}, output_interval=1e-3, output=REALS + ["phase"])
+    r = simulate_fmu(fmu_path, start_values={"reference": 1, "contact_model": 0}, output_interval=1e-3, output=REALS + ["phase"])
     cli = {round(float(row["time"]), 12): row for row in cli_vertical_jump}
     landing = [float(row["time"]) for row in cli_vertical_jump if row["event"] == "landing"]
     assert len(landing) == 1
@@ -85,8 +85,10 @@ def test_input_driven_run_follows_the_builtin_profile(fmu_path):
         dtype=[("time", float), ("psi_dot_ref", float), ("tau_cmd", float)],
     )
     out = ["psi_dot_target", "x", "liftoff_time", "landing_time"]
-    a = simulate_fmu(fmu_path, start_values={"reference": 0}, input=signals, step_size=h, output_interval=h, output=out)
-    b = simulate_fmu(fmu_path, start_values={"reference": 1}, step_size=h, output_interval=h, output=out)
+    # The paper's model: both runs end at their first landing (after it the
+    # full model's bounces would magnify the staircase's difference).
+    a = simulate_fmu(fmu_path, start_values={"reference": 0, "contact_model": 0}, input=signals, step_size=h, output_interval=h, output=out)
+    b = simulate_fmu(fmu_path, start_values={"reference": 1, "contact_model": 0}, step_size=h, output_interval=h, output=out)
     # The row at t_k reports the target held over the step that ended
     # there: the profile's value at t_(k-1), where fmpy applied it.
     t = a["time"]
