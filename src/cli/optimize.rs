@@ -122,8 +122,14 @@ impl Problem {
     /// The objective of the paper's vertical jump (its built-in profile, not
     /// the family) under the same model and limits.
     pub fn paper_vertical_value(&self) -> Result<f64, String> {
+        self.paper_value(Profile::VerticalJump)
+    }
+
+    /// The objective of one of the paper's profiles under the same model
+    /// and limits.
+    pub fn paper_value(&self, profile: Profile) -> Result<f64, String> {
         let mut cfg = self.base.clone();
-        cfg.reference = Reference::Profile(Profile::VerticalJump);
+        cfg.reference = Reference::Profile(profile);
         let e = evaluate(cfg, &self.objective, self.dt, self.t_end).map_err(|e| e.to_string())?;
         Ok(e.value)
     }
@@ -300,6 +306,7 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         "generations": found.generations,
         "stopped": found.stopped,
         "paper_vertical_parameters": PAPER_VERTICAL,
+        "paper_horizontal_value_body_lengths": prob.paper_value(Profile::HorizontalJump)?,
         "best_run": best.summary,
     });
     write(

@@ -309,6 +309,13 @@ impl Stepper {
         let loss = dynamics::energy(&p, &y) - dynamics::energy(&p, &y1);
         self.cur.counters.impact_loss += loss.max(0.0);
         self.cur.y = y1;
+        // The impulse changed psi_dot at once: the saturation mode held
+        // before the impact need not be the one the controller's law gives
+        // now, and no sign change of its switching function would show it
+        // (the function jumps past zero). Re-derive it from the new state.
+        let (seg, _) = self.segment(self.cur.t);
+        let u = self.demand(seg, self.cur.t, &self.cur.y);
+        self.cur.mode.sat = Saturation::of(u, p.tau_max);
         self.record(kind);
         Ok(())
     }
