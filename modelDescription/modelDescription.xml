@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{d53f2e92-ff65-7130-0cbe-b87b49345d40}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{958e3729-1cfe-5355-8c7f-d4acb1c4de64}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -135,8 +135,11 @@
     <ScalarVariable name="max_steps" valueReference="18" description="Most integrator step attempts in one fmi2DoStep; when they run out the step ends early with fmi2Discard (fmi2LastSuccessfulTime says where)" causality="parameter" variability="fixed" initial="exact">
       <Integer min="1" max="100000000" start="1000000"/>
     </ScalarVariable>
-    <ScalarVariable name="reference" valueReference="10" description="Source of psi_dot_ref: 0 the input psi_dot_ref, 1 the paper&apos;s vertical jump, 2 the paper&apos;s horizontal jump" causality="parameter" variability="fixed" initial="exact">
-      <Integer min="0" max="2" start="0"/>
+    <ScalarVariable name="reference" valueReference="10" description="Source of psi_dot_ref: 0 the input psi_dot_ref, 1 the paper&apos;s vertical jump, 2 the paper&apos;s horizontal jump, 3 the table in reference_file" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="3" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference_file" valueReference="29" description="CSV file of a psi_dot reference table (rows time,psi_dot_ref, linear between rows, a repeated time a step: what `wheelbot simulate --reference-file` reads), used when reference = 3; read at fmi2ExitInitializationMode" causality="parameter" variability="fixed" initial="exact">
+      <String start=""/>
     </ScalarVariable>
     <ScalarVariable name="control_mode" valueReference="11" description="0 torque from the input tau_cmd, 1 proportional on psi_dot (the paper&apos;s controller), 2 the driver&apos;s velocity mode (the Tinymovr&apos;s 20 kHz PI cascade, tau = K_t I_q)" causality="parameter" variability="fixed" initial="exact">
       <Integer min="0" max="2" start="1"/>
@@ -249,7 +252,6 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="27"/>
       <Unknown index="28"/>
       <Unknown index="29"/>
       <Unknown index="30"/>
@@ -272,14 +274,14 @@
       <Unknown index="47"/>
       <Unknown index="48"/>
       <Unknown index="49"/>
-      <Unknown index="55"/>
+      <Unknown index="50"/>
       <Unknown index="56"/>
       <Unknown index="57"/>
       <Unknown index="58"/>
       <Unknown index="59"/>
+      <Unknown index="60"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="27"/>
       <Unknown index="28"/>
       <Unknown index="29"/>
       <Unknown index="30"/>
@@ -302,11 +304,12 @@
       <Unknown index="47"/>
       <Unknown index="48"/>
       <Unknown index="49"/>
-      <Unknown index="55"/>
+      <Unknown index="50"/>
       <Unknown index="56"/>
       <Unknown index="57"/>
       <Unknown index="58"/>
       <Unknown index="59"/>
+      <Unknown index="60"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -24,6 +24,12 @@ enum Command {
     /// Compare a HIL run's CSV (`hil-run --csv`) with the simulation of the
     /// driver's velocity loop (control_mode = 2): psi_dot, I_q, lift-off.
     Compare(CompareArgs),
+    /// Find the reference that jumps highest or farthest under the model's limits.
+    #[cfg(feature = "design")]
+    Optimize(wheelbot::cli::optimize::OptimizeArgs),
+    /// Run a grid or a Latin hypercube of parameters in parallel: one CSV row per run.
+    #[cfg(feature = "design")]
+    Sweep(wheelbot::cli::sweep::SweepArgs),
     /// Serve an FMU (default: the built WheelPendulum.fmu) on Zenoh (`wheelbot bridge --help`).
     #[command(disable_help_flag = true)]
     Bridge(handover::Forwarded),
@@ -37,6 +43,10 @@ fn main() {
     let result = match &cli.command {
         Command::Simulate(a) => simulate(a),
         Command::Compare(a) => wheelbot::cli::compare::run(a),
+        #[cfg(feature = "design")]
+        Command::Optimize(a) => wheelbot::cli::optimize::optimize(a),
+        #[cfg(feature = "design")]
+        Command::Sweep(a) => wheelbot::cli::sweep::sweep(a),
         Command::Bridge(a) => handover::run("bridge", a),
         Command::ProxyFmu(a) => handover::run("proxy-fmu", a),
     };

@@ -2,7 +2,12 @@
 //! `simulate` command and its plot, `compare` (a HIL run against the
 //! simulation of the driver's loop).
 
+pub mod animate;
 pub mod compare;
+#[cfg(feature = "design")]
+pub mod optimize;
 pub mod plot;
 pub mod run;
 pub mod simulate;
+#[cfg(feature = "design")]
+pub mod sweep;
