@@ -204,3 +204,73 @@ fn optimized_reference_replays_to_the_same_flights() {
         4
     );
 }
+
+/// Red team: a sweep of 1e6 × 1e6 runs planned all its rows before the
+/// first run and took the machine's memory; `--psi-dot-max 1e308`
+/// panicked. Both are refused with a message, exit 2.
+#[test]
+fn absurd_sweeps_and_limits_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.csv");
+    for args in [
+        vec![
+            "sweep",
+            "--vary",
+            "mu=0.2:1.0:1000000",
+            "--vary",
+            "e_n=0:1:1000000",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        vec![
+            "sweep",
+            "--vary",
+            "mu=0.2:1.0",
+            "--lhs",
+            "1000000000000",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        vec![
+            "optimize",
+            "--psi-dot-max",
+            "1e308",
+            "--out-dir",
+            dir.path().to_str().unwrap(),
+        ],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    assert!(!out.exists());
+}
+
+/// Red team: a free 50-knot table met a contact state where the slip
+/// direction contradicted the contact point's motion (a crossing unseen
+/// between samples), and the whole search stopped with an error. The
+/// slip now follows the point's motion, and the search ends normally.
+#[test]
+fn a_many_knot_search_runs_to_its_end() {
+    let dir = tempfile::tempdir().unwrap();
+    wheelbot(&[
+        "optimize",
+        "--family",
+        "knots",
+        "--knots",
+        "50",
+        "--generations",
+        "2",
+        "--population",
+        "8",
+        "--seed",
+        "1",
+        "--out-dir",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(dir.path().join("summary.json").exists());
+}

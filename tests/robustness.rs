@@ -161,3 +161,34 @@ fn a_run_that_spends_its_step_budget_says_so() {
         .to_string();
     assert!(e.contains("max_steps = 1000"), "{e}");
 }
+
+/// Red team: `compare` dropped HIL rows the simulation could not reach in
+/// one step budget (a row at t = 51 s) and still reported success. It is
+/// now an error naming the budget; rows after a paper-model landing are
+/// counted as not compared.
+#[test]
+fn compare_refuses_rows_it_cannot_reach_and_counts_those_after_the_end() {
+    use wheelbot::cli::compare::{compare, HilRow};
+    let row = |time| HilRow {
+        time,
+        psi_dot: 0.0,
+        i_q: 0.0,
+        phase: 0,
+    };
+    let cfg = wheelbot::sim::Config {
+        control: wheelbot::control::ControlMode::Velocity,
+        reference: wheelbot::control::Reference::Profile(wheelbot::control::Profile::VerticalJump),
+        max_steps: 1000,
+        ..wheelbot::sim::Config::default()
+    };
+    let e = compare(cfg, &[row(0.001), row(51.0)]).unwrap_err();
+    assert!(e.contains("max_steps = 1000"), "{e}");
+    let paper = wheelbot::sim::Config {
+        control: wheelbot::control::ControlMode::Velocity,
+        contact: wheelbot::sim::ContactModel::Paper,
+        reference: wheelbot::control::Reference::Profile(wheelbot::control::Profile::VerticalJump),
+        ..wheelbot::sim::Config::default()
+    };
+    let c = compare(paper, &[row(1.0), row(5.0), row(7.0)]).unwrap();
+    assert_eq!((c.rows, c.rows_not_compared), (2, 1));
+}

@@ -108,6 +108,9 @@ pub struct Comparison {
     #[serde(skip)]
     pub pairs: Vec<Pair>,
     pub rows: usize,
+    /// HIL rows after the simulation's end (the paper's contact model ends
+    /// at its first landing), not compared.
+    pub rows_not_compared: usize,
     pub max_abs_psi_dot: f64,
     pub rms_psi_dot: f64,
     pub max_abs_i_q: f64,
@@ -129,8 +132,17 @@ pub fn compare(cfg: Config, hil: &[HilRow]) -> Result<Comparison, String> {
             if sim.terminated() {
                 break;
             }
-            sim.advance(r.time - sim.time())
+            let a = sim
+                .advance(r.time - sim.time())
                 .map_err(|e| e.to_string())?;
+            if !a.complete {
+                return Err(format!(
+                    "the simulation spent max_steps = {} integrator steps before t = {} s \
+                     (raise it with --set max_steps=…)",
+                    sim.config().max_steps,
+                    r.time
+                ));
+            }
             if sim_lift.is_none() {
                 sim_lift = sim
                     .new_events()
@@ -165,6 +177,7 @@ pub fn compare(cfg: Config, hil: &[HilRow]) -> Result<Comparison, String> {
         .map(|r| r.time);
     Ok(Comparison {
         rows: pairs.len(),
+        rows_not_compared: hil.len() - pairs.len(),
         pairs,
         max_abs_psi_dot,
         rms_psi_dot,
@@ -297,9 +310,11 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
     }
     let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.4}"));
     eprintln!(
-        "{} rows: psi_dot max |HIL − sim| {:.4} rad/s (rms {:.4}); I_q max {:.4} A (rms {:.4}); \
-         lift-off HIL {} s, simulation {} s, difference {} s",
+        "{} rows ({} after the simulation's end not compared): psi_dot max |HIL − sim| {:.4} \
+         rad/s (rms {:.4}); I_q max {:.4} A (rms {:.4}); lift-off HIL {} s, simulation {} s, \
+         difference {} s",
         c.rows,
+        c.rows_not_compared,
         c.max_abs_psi_dot,
         c.rms_psi_dot,
         c.max_abs_i_q,
@@ -310,7 +325,10 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
     );
     let json = serde_json::to_string_pretty(&c).expect("the comparison serializes");
     match args.summary_json.as_deref() {
-        Some("-") => println!("{json}"),
+        Some("-") => {
+            use std::io::Write;
+            writeln!(std::io::stdout(), "{json}").map_err(|e| format!("standard output: {e}"))?
+        }
         Some(f) => std::fs::write(f, json + "\n").map_err(|e| format!("{f}: {e}"))?,
         None => {}
     }

@@ -210,9 +210,11 @@ pub fn problem_from(args: &OptimizeArgs) -> Result<Problem, String> {
             }
         }
     };
-    if !(args.psi_dot_max.is_finite() && args.psi_dot_max > 0.0) {
+    // The upper end keeps the family's products finite (1e308 made NaN
+    // knots); no motor turns a pendulum at 1e5 rad/s.
+    if !(args.psi_dot_max.is_finite() && args.psi_dot_max > 0.0 && args.psi_dot_max <= 1e5) {
         return Err(format!(
-            "--psi-dot-max: must be positive, got {}",
+            "--psi-dot-max: must be in (0, 1e5] rad/s, got {:e}",
             args.psi_dot_max
         ));
     }

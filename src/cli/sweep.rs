@@ -85,6 +85,17 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(Vec<Vary>, Rows), String> {
         .iter()
         .map(|s| Vary::parse(s))
         .collect::<Result<_, _>>()?;
+    // The runs are planned before they start: a bound on their number
+    // keeps a typo (1e6 × 1e6) from taking the machine's memory.
+    let planned = match args.lhs {
+        Some(n) => n as f64,
+        None => axes.iter().map(|a| a.n.unwrap_or(1) as f64).product(),
+    };
+    if planned > MAX_RUNS as f64 {
+        return Err(format!(
+            "{planned:.0} runs planned, more than the {MAX_RUNS} a sweep takes: split it"
+        ));
+    }
     let samples = match args.lhs {
         Some(n) => {
             if n == 0 {
@@ -144,6 +155,9 @@ pub fn csv(axes: &[Vary], rows: &Rows) -> String {
     }
     s
 }
+
+/// Most runs one sweep plans (each row is kept until the CSV is written).
+pub const MAX_RUNS: usize = 1_000_000;
 
 pub fn sweep(args: &SweepArgs) -> Result<(), String> {
     let fig = FIGURES

@@ -194,6 +194,13 @@ impl Stepper {
                     }
                     if self.switch_value(Switch::Liftoff, mode, seg, t, &y) <= 0.0 {
                         self.lift_off();
+                    } else if let Some(forward) = self.slides_against(mode) {
+                        // The contact point moves against the slip's
+                        // direction: a crossing of v_c = 0 went unseen
+                        // (a tangency between samples). The slip goes the
+                        // way the point moves.
+                        self.cur.mode.contact = Contact::Slipping { forward };
+                        self.record(EventKind::SlipReversal);
                     } else if !self.slip_direction_holds(mode, seg) {
                         // A new torque (a time event) can turn the contact
                         // point back the instant it started to slide, when
@@ -219,6 +226,17 @@ impl Stepper {
             }
         }
         Ok(())
+    }
+
+    /// While slipping: `Some(direction of motion)` if the contact point
+    /// clearly moves against the slip direction (more than rounding).
+    fn slides_against(&self, mode: Mode) -> Option<bool> {
+        let p = &self.cfg.params;
+        let y = &self.cur.y;
+        let v_c = dynamics::contact_velocity(p, y);
+        let scale = y[ix::X_D].abs() + p.r * y[ix::PHI_D].abs();
+        let tiny = 1e-9 + 1e-12 * scale;
+        (mode.contact.sigma() * v_c < -tiny).then_some(v_c > 0.0)
     }
 
     /// The slip direction agrees with the contact point's motion: it
