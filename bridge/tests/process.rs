@@ -206,3 +206,91 @@ fn in_real_time_a_bad_set_is_refused_and_the_stream_goes_on() {
     // One line for the refusal at most, not one per step.
     assert!(err.lines().count() < 20, "{err}");
 }
+
+/// Every reply `selector` gets before its final, ok or error, as text.
+fn replies(s: &zenoh::Session, selector: &str, payload: &str, within: Duration) -> Vec<String> {
+    let r = s
+        .get(selector)
+        .payload(payload.to_string())
+        .timeout(within)
+        .wait()
+        .unwrap();
+    let mut out = Vec::new();
+    while let Ok(reply) = r.recv() {
+        out.push(match reply.result() {
+            Ok(sample) => format!("ok {}", sample.payload().try_to_string().unwrap()),
+            Err(e) => format!("error {}", e.payload().try_to_string().unwrap()),
+        });
+    }
+    out
+}
+
+/// A bridge whose steps are slow (an integrator step of at most 1 us), and
+/// a first step taken: a step of `h` then takes seconds of wall clock.
+fn slow_bridge(prefix: &str) -> (Child, zenoh::Session) {
+    let port = free_port();
+    let child = spawn(
+        prefix,
+        port,
+        &["--set", "max_steps=100000000", "--set", "h_max=1e-6"],
+    );
+    let s = client_session(port);
+    let mut fmu = RemoteFmu::connect(&s, prefix, TIMEOUT).unwrap();
+    fmu.do_step(0.0, 1e-3).unwrap();
+    (child, s)
+}
+
+#[test]
+fn sigterm_during_a_long_step_answers_every_queued_request() {
+    let prefix = "wheelbot/test-sigterm-queued";
+    let (mut child, s) = slow_bridge(prefix);
+    let step = format!("{prefix}/step");
+    let long = {
+        let (s, step) = (s.clone(), step.clone());
+        std::thread::spawn(move || replies(&s, &step, r#"{"h": 3.0}"#, Duration::from_secs(60)))
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    let queued: Vec<_> = (0..2)
+        .map(|_| {
+            let (s, step) = (s.clone(), step.clone());
+            let t = std::thread::spawn(move || {
+                replies(&s, &step, r#"{"h": 0.001}"#, Duration::from_secs(60))
+            });
+            std::thread::sleep(Duration::from_millis(100));
+            t
+        })
+        .collect();
+    std::thread::sleep(Duration::from_millis(300));
+    signal(&child, "-TERM");
+    let st = wait_exit(&mut child, Duration::from_secs(60));
+    let err = stderr_of(&mut child);
+    assert!(st.success(), "exit {st:?}: {err}");
+    assert_eq!(long.join().unwrap().len(), 1, "the long step's reply");
+    for q in queued {
+        let r = q.join().unwrap();
+        assert_eq!(r.len(), 1, "{r:?}\n{err}");
+        assert!(
+            r[0].starts_with("ok") || r[0].contains("the bridge is shutting down"),
+            "{r:?}"
+        );
+    }
+}
+
+#[test]
+fn a_second_signal_during_a_long_step_exits_at_once() {
+    let prefix = "wheelbot/test-sigterm-twice";
+    let (mut child, s) = slow_bridge(prefix);
+    let step = format!("{prefix}/step");
+    let _long =
+        std::thread::spawn(move || replies(&s, &step, r#"{"h": 30.0}"#, Duration::from_secs(60)));
+    std::thread::sleep(Duration::from_millis(500));
+    signal(&child, "-TERM");
+    std::thread::sleep(Duration::from_millis(300));
+    let t0 = Instant::now();
+    signal(&child, "-INT");
+    let st = wait_exit(&mut child, Duration::from_secs(5));
+    assert!(t0.elapsed() < Duration::from_secs(3));
+    let err = stderr_of(&mut child);
+    assert_eq!(st.code(), Some(130), "{err}");
+    assert!(err.contains("second signal"), "{err}");
+}

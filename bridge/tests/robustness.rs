@@ -247,23 +247,32 @@ fn oversized_requests_are_refused_unread() {
 
 #[test]
 fn after_an_fmu_error_only_reset_and_restore_are_served_and_restore_recovers() {
+    // An FMU whose description says m_p is tunable while the FMU itself
+    // refuses it once running: the bridge lets the set through, and the
+    // FMU's fmi2Error is a genuine one (the bridge refuses every mistake it
+    // can see itself).
+    let dir = std::env::temp_dir().join(format!("wb-recover-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fmu = patched_fmu(
+        &dir,
+        "Tunable.fmu",
+        &[(
+            r#"name="m_p" valueReference="1" description="Pendulum point mass" causality="parameter" variability="fixed""#,
+            r#"name="m_p" valueReference="1" description="Pendulum point mass" causality="parameter" variability="tunable""#,
+        )],
+    );
     let p = "wheelbot/t-recover";
-    let (bridge, port) = start(p, &[("reference", json!(1))], None);
+    let (bridge, port) = start_fmu(p, &fmu, &[("reference", json!(1))], Default::default());
     let s = client_session(port);
     step(&s, p, 1e-3);
     let id = q(&s, &format!("{p}/state/save"), b"").unwrap()["id"].clone();
     let expected = step(&s, p, 1e-3);
-    // A current communication point the FMU does not agree with: its own
-    // refusal, an fmi2Error, and the FMU is in its error state.
-    let e = refused(
-        &s,
-        &format!("{p}/step"),
-        br#"{"h": 0.001, "current_time": 0.5}"#,
-    );
-    assert!(e.contains("fmi2DoStep"), "{e}");
+    let e = support::refusal(&s, &format!("{p}/set"), br#"{"m_p": 0.2}"#);
+    assert_eq!(e.kind, "failed", "{e:?}");
     assert!(status(&s, p)["failed"].is_string());
-    let e = refused(&s, &format!("{p}/step"), br#"{"h": 0.001}"#);
-    assert!(e.contains("error state"), "{e}");
+    let e = support::refusal(&s, &format!("{p}/step"), br#"{"h": 0.001}"#);
+    assert!(e.error.contains("error state"), "{e:?}");
+    assert_eq!(e.kind, "failed");
     // FMI 2.0: a state saved before the error may be restored.
     let r = q(
         &s,
@@ -279,36 +288,18 @@ fn after_an_fmu_error_only_reset_and_restore_are_served_and_restore_recovers() {
         "the restored run is the original"
     );
     bridge.stop().unwrap();
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// WheelPendulum.fmu with the output `x` declared `initial="exact"` with a
 /// start value (the FMU never reads its description; the GUID is kept).
 fn fmu_with_an_output_start_value(dir: &std::path::Path) -> std::path::PathBuf {
-    use std::io::{Read, Write};
-    let mut src = zip::ZipArchive::new(std::fs::File::open(fmu_path()).unwrap()).unwrap();
-    let out = dir.join("StartValue.fmu");
-    let mut dst = zip::ZipWriter::new(std::fs::File::create(&out).unwrap());
-    for i in 0..src.len() {
-        let mut f = src.by_index(i).unwrap();
-        let name = f.name().unwrap().into_owned();
-        let mut data = Vec::new();
-        f.read_to_end(&mut data).unwrap();
-        if name == "modelDescription.xml" {
-            let xml = String::from_utf8(data).unwrap();
-            let from = r#"name="x" valueReference="200" description="Hoop centre, horizontal" causality="output" variability="continuous" initial="calculated">
+    let from = r#"name="x" valueReference="200" description="Hoop centre, horizontal" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>"#;
-            assert!(xml.contains(from), "the description of x changed");
-            let to = from
-                .replace("initial=\"calculated\"", "initial=\"exact\"")
-                .replace("<Real unit=\"m\"/>", "<Real unit=\"m\" start=\"0\"/>");
-            data = xml.replace(from, &to).into_bytes();
-        }
-        dst.start_file(name, zip::write::SimpleFileOptions::default())
-            .unwrap();
-        dst.write_all(&data).unwrap();
-    }
-    dst.finish().unwrap();
-    out
+    let to = from
+        .replace("initial=\"calculated\"", "initial=\"exact\"")
+        .replace("<Real unit=\"m\"/>", "<Real unit=\"m\" start=\"0\"/>");
+    patched_fmu(dir, "StartValue.fmu", &[(from, &to)])
 }
 
 #[test]

@@ -57,6 +57,8 @@ class Binary:
             "fmi2GetBooleanStatus": (C.c_int, [vp, C.c_int, int_p]),
             "fmi2GetRealStatus": (C.c_int, [vp, C.c_int, real_p]),
             "fmi2GetStatus": (C.c_int, [vp, C.c_int, int_p]),
+            "fmi2GetIntegerStatus": (C.c_int, [vp, C.c_int, int_p]),
+            "fmi2GetStringStatus": (C.c_int, [vp, C.c_int, C.POINTER(C.c_char_p)]),
             "fmi2GetFMUstate": (C.c_int, [vp, C.POINTER(vp)]),
             "fmi2SetFMUstate": (C.c_int, [vp, vp]),
             "fmi2FreeFMUstate": (C.c_int, [vp, C.POINTER(vp)]),

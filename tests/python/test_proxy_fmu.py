@@ -4,6 +4,7 @@ the local FMU, one driver per instance, FMU states, bad calls through
 ctypes, and the failure paths (no bridge, the bridge killed mid-run, the
 link dropped mid-step, a router's access control)."""
 
+import contextlib
 import ctypes as C
 import json
 import shutil
@@ -16,6 +17,7 @@ import time
 import zipfile
 
 import numpy as np
+import zenoh
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
@@ -46,10 +48,10 @@ def built():
 
 
 class Bridge:
-    """`wheelbot bridge` as a process on a free loopback port."""
+    """`wheelbot bridge` as a process on a free loopback port (or `port`)."""
 
-    def __init__(self, fmu_path, prefix, *extra, config=None):
-        self.port = free_port()
+    def __init__(self, fmu_path, prefix, *extra, config=None, port=None):
+        self.port = port or free_port()
         self.prefix = prefix
         net = ["--config", str(config)] if config else ["--listen", f"tcp/127.0.0.1:{self.port}"]
         self.p = subprocess.Popen(
@@ -139,7 +141,6 @@ def test_one_driver_per_instance_others_may_watch(served):
     with pytest.raises(Exception, match="instantiate"):
         second.instantiate()
     # Watching stays open to anyone.
-    import zenoh
     with zenoh.open(client_config(f"tcp/127.0.0.1:{b.port}")) as z:
         st = [r.ok for r in z.get(f"{b.prefix}/@/status", timeout=5.0)][0]
         status = json.loads(st.payload.to_string())
@@ -375,3 +376,209 @@ def test_through_a_router_with_access_control_the_operator_drives_and_the_viewer
     finally:
         router.stdin.close()
         router.wait(timeout=10)
+
+
+# ---------------------------------------------------------------------------
+# The proxy behaves like the local FMU after calls that fail (the red team
+# of issue 12): a refused call changes nothing and the run goes on, status
+# functions answer the same, serialized states name the bridge run, and
+# fmi2Reset recovers after the bridge restarted.
+
+class Raw:
+    """One FMU binary through ctypes, so that every call's status is seen
+    (fmpy raises at the first error)."""
+
+    def __init__(self, fmu, name):
+        self.md = read_model_description(fmu)
+        self.dir = extract(fmu)
+        self.lib = F.Binary(f"{self.dir}/binaries/linux64/{self.md.coSimulation.modelIdentifier}.so")
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.c = self.lib.fmi2Instantiate(name.encode(), F.fmi2CoSimulation, self.md.guid.encode(),
+                                          f"file://{self.dir}/resources".encode(), C.byref(self.lib.callbacks), 0, 1)
+        assert self.c, self.lib.errors()
+
+    def real(self, *names):
+        out = F.reals(*[0.0] * len(names))
+        assert self.lib.fmi2GetReal(self.c, F.vrs(*[self.vr[n] for n in names]), len(names), out) == F.fmi2OK
+        return list(out)
+
+    def set_real(self, name, x):
+        return self.lib.fmi2SetReal(self.c, F.vrs(self.vr[name]), 1, F.reals(x))
+
+    def set_int(self, name, i):
+        return self.lib.fmi2SetInteger(self.c, F.vrs(self.vr[name]), 1, F.ints(i))
+
+    def step(self, t, h):
+        return self.lib.fmi2DoStep(self.c, t, h, 1)
+
+    def free(self):
+        self.lib.fmi2FreeInstance(self.c)
+
+
+@contextlib.contextmanager
+def both(fmu_path, proxy):
+    """The local FMU and the proxy, freed whatever happens (the proxy's
+    claim would keep the next test's proxy out)."""
+    pair = [Raw(fmu_path, "local")]
+    try:
+        pair.append(Raw(proxy, "proxy"))
+        yield pair
+    finally:
+        for fmu in pair:
+            fmu.free()
+
+
+def test_a_refused_set_or_step_through_the_proxy_leaves_the_run_going_as_locally(served, fmu_path):
+    _, proxy = served
+    h = 1e-3
+    runs = {}
+    with both(fmu_path, proxy) as pair:
+        for fmu in pair:
+            run_after_refusals(fmu, h, runs)
+    local, remote = runs["WheelPendulum"], runs["WheelbotProxy"]
+    assert local[0][:7] == [F.fmi2Error, F.fmi2Error, F.fmi2OK, F.fmi2OK, F.fmi2OK, F.fmi2Error, F.fmi2Error]
+    assert remote == local
+
+
+def run_after_refusals(fmu, h, runs):
+    statuses = []
+    L = fmu.lib
+    assert L.fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0) == F.fmi2OK
+    assert L.fmi2EnterInitializationMode(fmu.c) == F.fmi2OK
+    statuses.append(fmu.set_real("m_p", -1.0))  # outside its min/max
+    statuses.append(fmu.set_int("reference", 99))
+    statuses.append(fmu.set_int("reference", 1))
+    statuses.append(L.fmi2ExitInitializationMode(fmu.c))
+    statuses.append(fmu.step(0.0, h))
+    statuses.append(fmu.step(5.0, h))  # not the communication point
+    statuses.append(fmu.step(h, float("nan")))
+    t = h
+    for _ in range(50):
+        statuses.append(fmu.step(t, h))
+        t += h
+    runs[fmu.md.coSimulation.modelIdentifier] = (statuses, fmu.real("x", "psi_dot", "m_p"))
+
+
+def test_status_functions_answer_as_the_local_fmus(served, fmu_path):
+    _, proxy = served
+    answers = {}
+    with both(fmu_path, proxy) as pair:
+        for fmu in pair:
+            answers[fmu.md.coSimulation.modelIdentifier] = status_answers(fmu)
+    local = answers["WheelPendulum"]
+    assert local[0] == (F.fmi2OK, F.fmi2OK) and local[1] == F.fmi2Discard
+    assert answers["WheelbotProxy"] == local
+
+
+def status_answers(fmu):
+    L, c = fmu.lib, fmu.c
+    assert L.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == F.fmi2OK
+    assert L.fmi2EnterInitializationMode(c) == F.fmi2OK
+    assert L.fmi2ExitInitializationMode(c) == F.fmi2OK
+    assert fmu.step(0.0, 1e-3) == F.fmi2OK
+    st, i, r, b, sp = F.ints(-1), F.ints(-1), F.reals(-1.0), F.ints(-1), C.c_char_p()
+    a = [
+        (L.fmi2GetStatus(c, F.fmi2DoStepStatus, st), st[0]),
+        L.fmi2GetStatus(c, F.fmi2PendingStatus, st),
+        L.fmi2GetStatus(c, 99, st),
+        L.fmi2GetIntegerStatus(c, F.fmi2DoStepStatus, i),
+        (L.fmi2GetRealStatus(c, F.fmi2LastSuccessfulTime, r), r[0]),
+        L.fmi2GetRealStatus(c, F.fmi2DoStepStatus, r),
+        (L.fmi2GetBooleanStatus(c, F.fmi2Terminated, b), b[0]),
+        L.fmi2GetBooleanStatus(c, F.fmi2PendingStatus, b),
+        L.fmi2GetStringStatus(c, F.fmi2PendingStatus, C.byref(sp)),
+        L.fmi2GetStatus(c, F.fmi2DoStepStatus, None),
+        fmu.step(1e-3, 1e-3),
+    ]
+    return a
+
+
+def raw_state(fmu):
+    s = C.c_void_p()
+    assert fmu.lib.fmi2GetFMUstate(fmu.c, C.byref(s)) == F.fmi2OK
+    n = C.c_size_t()
+    assert fmu.lib.fmi2SerializedFMUstateSize(fmu.c, s, C.byref(n)) == F.fmi2OK
+    buf = C.create_string_buffer(n.value)
+    assert fmu.lib.fmi2SerializeFMUstate(fmu.c, s, buf, n.value) == F.fmi2OK
+    return s, buf.raw
+
+
+def deserialize(fmu, blob):
+    s = C.c_void_p()
+    return fmu.lib.fmi2DeSerializeFMUstate(fmu.c, blob, len(blob), C.byref(s)), s
+
+
+def initialized(fmu, reference=1):
+    L = fmu.lib
+    assert fmu.set_int("reference", reference) == F.fmi2OK
+    assert L.fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0) == F.fmi2OK
+    assert L.fmi2EnterInitializationMode(fmu.c) == F.fmi2OK
+    assert L.fmi2ExitInitializationMode(fmu.c) == F.fmi2OK
+
+
+def test_serialized_states_carry_a_checksum_and_the_bridge_run(fmu_path, tmp_path):
+    b = Bridge(fmu_path, "wheelbot/pystates")
+    proxy = b.pack(tmp_path / "States.fmu")
+    fmu = Raw(proxy, "states")
+    initialized(fmu)
+    for k in range(10):
+        assert fmu.step(k * 1e-3, 1e-3) == F.fmi2OK
+    _, blob = raw_state(fmu)
+    # Any damaged byte is refused, the good bytes restore.
+    for i in (0, 8, 20, 30, len(blob) - 1):
+        bad = bytearray(blob)
+        bad[i] ^= 0x01
+        assert deserialize(fmu, bytes(bad))[0] == F.fmi2Error, i
+    assert any("damaged" in m[4] or "not a serialized state" in m[4] for m in fmu.lib.errors())
+    status, old = deserialize(fmu, blob)
+    assert status == F.fmi2OK
+    # The bridge restarts on the same endpoint: its states are gone, and
+    # ids start again at 1, so the old reference must not restore anything.
+    port = b.port
+    b.p.kill()
+    b.p.wait()
+    b = Bridge(fmu_path, "wheelbot/pystates", port=port)
+    try:
+        deadline = time.time() + 20
+        while fmu.lib.fmi2Reset(fmu.c) != F.fmi2OK:
+            assert time.time() < deadline, fmu.lib.errors()[-3:]
+            time.sleep(0.2)
+        initialized(fmu)
+        for k in range(20):
+            assert fmu.step(k * 1e-3, 1e-3) == F.fmi2OK
+        raw_state(fmu)  # this run's state 1
+        assert fmu.lib.fmi2SetFMUstate(fmu.c, old) == F.fmi2Error
+        assert "another run of the bridge" in fmu.lib.errors()[-1][4]
+        assert deserialize(fmu, blob)[0] == F.fmi2Error
+        assert "another run of the bridge" in fmu.lib.errors()[-1][4]
+        # Still at t = 0.02: the refusals changed nothing.
+        assert fmu.step(0.02, 1e-3) == F.fmi2OK
+    finally:
+        fmu.free()
+        b.stop()
+
+
+def test_fmi2Reset_after_a_bridge_restart_claims_again_and_the_run_starts_over(fmu_path, tmp_path):
+    b = Bridge(fmu_path, "wheelbot/pyrestart")
+    proxy = b.pack(tmp_path / "Restart.fmu")
+    fmu = Raw(proxy, "restart")
+    initialized(fmu)
+    assert fmu.step(0.0, 1e-3) == F.fmi2OK
+    port = b.port
+    b.p.kill()
+    b.p.wait()
+    b = Bridge(fmu_path, "wheelbot/pyrestart", port=port)
+    try:
+        assert fmu.step(1e-3, 1e-3) == F.fmi2Error
+        deadline = time.time() + 20
+        while fmu.lib.fmi2Reset(fmu.c) != F.fmi2OK:
+            assert time.time() < deadline, fmu.lib.errors()[-3:]
+            time.sleep(0.2)
+        initialized(fmu)
+        assert fmu.step(0.0, 1e-3) == F.fmi2OK
+        with zenoh.open(client_config(f"tcp/127.0.0.1:{port}")) as z:
+            st = json.loads([r.ok for r in z.get("wheelbot/pyrestart/@/status", timeout=5.0)][0].payload.to_string())
+        assert st["driver"].startswith("proxy-") and st["steps"] == 1, st
+    finally:
+        fmu.free()
+        b.stop()
