@@ -4,8 +4,9 @@
 
 use crate::keys::Keys;
 use crate::protocol::{
-    decode_bin, encode_bin_step, Description, DriverRef, ErrorReply, InitRequest, StateList,
-    StateRef, StepReply, StepRequest, StepStatus,
+    decode_bin, encode_bin_step, ClaimReply, Description, DriverRef, ErrorKind, ErrorReply,
+    InitRequest, ReleaseRequest, StateList, StateListRequest, StateRef, StepReply, StepRequest,
+    StepStatus,
 };
 use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
@@ -16,9 +17,15 @@ use zenoh::{Config, Session, Wait};
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Error {
-    /// The bridge answered with an error (an FMI error, a bad request).
-    Remote { error: String, log: Vec<String> },
-    /// No answer in time, or Zenoh failed.
+    /// The bridge answered with an error (an FMI error, a bad request);
+    /// `kind` says what it means for the instance.
+    Remote {
+        error: String,
+        log: Vec<String>,
+        kind: ErrorKind,
+    },
+    /// No answer in time, or Zenoh failed (or an error reply that did not
+    /// come from a bridge, such as Zenoh's own timeout).
     Transport(String),
     /// The answer did not parse.
     Protocol(String),
@@ -27,8 +34,8 @@ pub enum Error {
 impl std::fmt::Display for Error {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Error::Remote { error, log } if log.is_empty() => write!(f, "bridge: {error}"),
-            Error::Remote { error, log } => {
+            Error::Remote { error, log, .. } if log.is_empty() => write!(f, "bridge: {error}"),
+            Error::Remote { error, log, .. } => {
                 write!(f, "bridge: {error} (FMU log: {})", log.join("; "))
             }
             Error::Transport(e) => write!(f, "zenoh: {e}"),
@@ -67,6 +74,8 @@ pub struct RemoteFmu {
     /// The driver id this client claimed the instance with, if it did:
     /// sent with every request that changes the instance.
     driver: Option<String>,
+    /// The key of that claim (its `release` needs it).
+    claim_key: Option<String>,
     _token: Option<zenoh::liveliness::LivelinessToken>,
 }
 
@@ -91,6 +100,7 @@ impl RemoteFmu {
             description,
             time: 0.0,
             driver: None,
+            claim_key: None,
             _token: None,
         })
     }
@@ -110,7 +120,10 @@ impl RemoteFmu {
         let req = DriverRef {
             driver: id.to_string(),
         };
-        let _: Value = self.call(&self.keys.claim(), Some(json(&req)))?;
+        let r: ClaimReply = self.call(&self.keys.claim(), Some(json(&req)))?;
+        if r.key.is_some() {
+            self.claim_key = r.key;
+        }
         self.driver = Some(id.to_string());
         self._token = Some(token);
         Ok(())
@@ -119,8 +132,14 @@ impl RemoteFmu {
     /// Ends this client's claim.
     pub fn release(&mut self) -> Result<()> {
         if let Some(id) = self.driver.take() {
-            let req = DriverRef { driver: id };
-            let _: Value = self.call(&self.keys.release(), Some(json(&req)))?;
+            let req = ReleaseRequest {
+                driver: id,
+                key: self.claim_key.take().unwrap_or_default(),
+            };
+            let _: Value = self.call(
+                &self.driven_by(self.keys.release(), &req.driver),
+                Some(json(&req)),
+            )?;
         }
         self._token = None;
         Ok(())
@@ -129,9 +148,13 @@ impl RemoteFmu {
     /// `key`, with this client's driver id as a selector parameter.
     fn driven(&self, key: String) -> String {
         match &self.driver {
-            Some(id) => format!("{key}?driver={id}"),
+            Some(id) => self.driven_by(key, id),
             None => key,
         }
+    }
+
+    fn driven_by(&self, key: String, id: &str) -> String {
+        format!("{key}?driver={id}")
     }
 
     pub fn description(&self) -> &Description {
@@ -264,8 +287,17 @@ impl RemoteFmu {
         Ok(r.id)
     }
 
+    /// The state store's run token (see [`StateRef::run`]).
+    fn run(&self) -> Option<String> {
+        Some(self.description.run.clone()).filter(|r| !r.is_empty())
+    }
+
     pub fn restore_state(&mut self, id: u64) -> Result<()> {
-        let req = StateRef { id, time: None };
+        let req = StateRef {
+            id,
+            time: None,
+            run: self.run(),
+        };
         let r: StateRef = self.call(&self.driven(self.keys.state_restore()), Some(json(&req)))?;
         self.time = r.time.unwrap_or(self.time);
         Ok(())
@@ -273,13 +305,24 @@ impl RemoteFmu {
 
     /// Frees a saved state in the bridge.
     pub fn drop_state(&self, id: u64) -> Result<()> {
-        let req = StateRef { id, time: None };
+        let req = StateRef {
+            id,
+            time: None,
+            run: self.run(),
+        };
         let _: Value = self.call(&self.driven(self.keys.state_drop()), Some(json(&req)))?;
         Ok(())
     }
 
+    /// The first page of saved states (see [`StateList::next`]).
     pub fn list_states(&self) -> Result<StateList> {
         self.call(&self.keys.state_list(), None)
+    }
+
+    /// The page of saved states after state `after`.
+    pub fn list_states_after(&self, after: u64) -> Result<StateList> {
+        let req = StateListRequest { after: Some(after) };
+        self.call(&self.keys.state_list(), Some(json(&req)))
     }
 
     pub fn status(&self) -> Result<crate::protocol::Status> {
@@ -322,15 +365,27 @@ pub fn raw_query(
         Ok(s) => Ok(s.payload().to_bytes().into_owned()),
         Err(e) => {
             let bytes = e.payload().to_bytes();
+            // The bridge's error replies are JSON; anything else comes from
+            // Zenoh itself, which answers "Timeout" when the query's time is
+            // up (no reply came, or it came too late).
+            if e.encoding() != &Encoding::APPLICATION_JSON {
+                let text = String::from_utf8_lossy(&bytes);
+                return Err(Error::Transport(if text == "Timeout" {
+                    format!("no reply from {key} within {timeout:?}")
+                } else {
+                    format!("{key}: {text}")
+                }));
+            }
             Err(match serde_json::from_slice::<ErrorReply>(&bytes) {
                 Ok(r) => Error::Remote {
                     error: r.error,
                     log: r.log,
+                    kind: r.kind,
                 },
-                Err(_) => Error::Remote {
-                    error: String::from_utf8_lossy(&bytes).into_owned(),
-                    log: Vec::new(),
-                },
+                Err(_) => Error::Protocol(format!(
+                    "{key}: an error reply that is not the bridge's: {}",
+                    String::from_utf8_lossy(&bytes)
+                )),
             })
         }
     }

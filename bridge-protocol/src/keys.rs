@@ -9,12 +9,12 @@
 //! | `<p>/init` | queryable | initialise now (start/stop time, tolerance); reply like a step's |
 //! | `<p>/terminate` | queryable | fmi2Terminate (then only `reset`) |
 //! | `<p>/reset` | queryable | fmi2Reset: back to the start values, before initialisation |
-//! | `<p>/state/save` | queryable | save the FMU state; reply `{"id": n, "time": t}` |
-//! | `<p>/state/restore` | queryable | restore a saved state, `{"id": n}` |
-//! | `<p>/state/drop` | queryable | free a saved state, `{"id": n}` |
-//! | `<p>/state/list` | queryable | the saved states and the store's cap |
-//! | `<p>/claim` | queryable | become the one driver, `{"driver": id}` |
-//! | `<p>/release` | queryable | end a claim, `{"driver": id}` |
+//! | `<p>/state/save` | queryable | save the FMU state; reply `{"id": n, "time": t, "run": token}` |
+//! | `<p>/state/restore` | queryable | restore a saved state, `{"id": n, "run": token}` |
+//! | `<p>/state/drop` | queryable | free a saved state, `{"id": n, "run": token}` |
+//! | `<p>/state/list` | queryable | the saved states (in pages) and the store's cap |
+//! | `<p>/claim` | queryable | become the one driver, `{"driver": id}`; reply with the claim's key |
+//! | `<p>/release` | queryable | end a claim, `{"driver": id, "key": k}` |
 //! | `<p>/@/driver/<id>` | liveliness token | declared by a driver while it drives |
 //! | `<p>/describe` | queryable | variables, units, causality, the binary layout |
 //! | `<p>/out` | publication | outputs after every step (JSON) |

@@ -44,15 +44,36 @@ pub struct InitRequest {
     pub tolerance: Option<f64>,
 }
 
-/// `claim` and `release` requests: the driver's id (a key chunk of
+/// `claim` request (and `release` reply): the driver's id (a key chunk of
 /// letters, digits, `-` and `_`, at most 64). The driver declares the
 /// liveliness token `<p>/@/driver/<id>` before it claims; the claim ends
-/// with `release` or when that token goes away (the driver's session
-/// closed or its link dropped).
+/// with `release` ([`ReleaseRequest`]) or when that token goes away (the
+/// driver's session closed or its link dropped).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DriverRef {
     pub driver: String,
+}
+
+/// `claim` reply: the driver, and the key that `release` needs. Only a
+/// new claim carries the key (a driver that claims again keeps its key),
+/// so that no one else learns it from the bridge.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClaimReply {
+    pub driver: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub key: Option<String>,
+}
+
+/// `release` request: the driver and the key its claim reply carried. The
+/// id alone is public (`@/status`, the liveliness token), the key reached
+/// only the session that claimed: no other tool ends a claim by mistake.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReleaseRequest {
+    pub driver: String,
+    pub key: String,
 }
 
 /// Whether `id` can be a driver id (one plain key chunk).
@@ -108,22 +129,60 @@ pub struct StepReply {
     pub log: Vec<String>,
 }
 
-/// Error replies: the message, and what the FMU logged during the call.
+/// What an error reply means for the instance, so that a client (the proxy
+/// FMU) can tell a refused request from a run that ended.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorKind {
+    /// The bridge refused the request before the FMU saw it (or undid what
+    /// the FMU had applied of it): nothing changed.
+    #[default]
+    Refused,
+    /// The FMU answered fmi2Error: the instance is in its error state, and
+    /// only reads, `reset` and `state/restore` are served.
+    Failed,
+    /// The FMU answered fmi2Fatal: only a restart of the bridge helps.
+    Fatal,
+    /// The request named a driver that holds no claim (released, its token
+    /// gone, or a bridge that restarted since the claim): the instance is
+    /// not the one that driver was driving.
+    NoClaim,
+    /// The bridge is shutting down.
+    ShuttingDown,
+}
+
+impl ErrorKind {
+    fn is_refused(&self) -> bool {
+        *self == ErrorKind::Refused
+    }
+}
+
+/// Error replies: the message, what the FMU logged during the call, and
+/// what the error means for the instance (absent: refused, nothing
+/// changed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ErrorReply {
     pub error: String,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub log: Vec<String>,
+    #[serde(default, skip_serializing_if = "ErrorKind::is_refused")]
+    pub kind: ErrorKind,
 }
 
 /// A saved state: `state/save` replies with it, `state/restore` and
-/// `state/drop` take it (`time` is ignored there).
+/// `state/drop` take it (`time` is ignored there). `run` names the bridge
+/// process that holds it (a random token made when the bridge starts):
+/// ids start again at 1 in every run, so a reference kept across a
+/// restart would otherwise name another state. A request with a `run`
+/// other than the bridge's is refused; without one, the id alone counts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StateRef {
     pub id: u64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<String>,
 }
 
 /// One entry of `state/list`.
@@ -134,10 +193,27 @@ pub struct StateInfo {
     pub bytes: usize,
 }
 
-/// `state/list` reply: the states held, and the store's cap.
+/// The most entries one `state/list` reply carries: replies stay far below
+/// the message size Zenoh reassembles, whatever `--max-states` is.
+pub const STATE_LIST_PAGE: usize = 1000;
+
+/// `state/list` request (optional): the page after state `after`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateListRequest {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub after: Option<u64>,
+}
+
+/// `state/list` reply: one page of the states held (in id order, at most
+/// [`STATE_LIST_PAGE`]), how many there are in all, and the store's cap.
+/// `next` is the `after` of the next page; absent on the last one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StateList {
     pub states: Vec<StateInfo>,
+    pub count: usize,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub next: Option<u64>,
     pub bytes: usize,
     pub max_states: usize,
     pub max_bytes: usize,
@@ -177,6 +253,9 @@ pub struct Description {
     /// made from it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model_description: Option<String>,
+    /// This run of the bridge (see [`StateRef::run`]).
+    #[serde(default)]
+    pub run: String,
 }
 
 /// `@/status` reply.

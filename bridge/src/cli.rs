@@ -148,11 +148,38 @@ pub fn options(a: &BridgeArgs) -> Result<Options, String> {
     })
 }
 
+/// The exit status when a second signal ends the bridge at once.
+pub const EXIT_SECOND_SIGNAL: i32 = 130;
+
 /// Serves until SIGINT, SIGTERM or SIGHUP, then terminates and frees the
-/// instance (a hardware run sends its driver to idle) and returns.
+/// instance (a hardware run sends its driver to idle) and returns. The
+/// instance can only be terminated once the request in progress returns
+/// (an FMU's fmi2DoStep cannot be interrupted), which for a huge step can
+/// take long: a second signal then exits at once, without terminating the
+/// instance (its memory goes with the process). Not with `--hil`: the
+/// driver must be commanded to idle, and a hardware step keeps wall-clock
+/// pace, so it ends soon anyway.
 pub fn run(a: &BridgeArgs) -> Result<(), String> {
     let bridge = Bridge::start(options(a)?)?;
     let stop = bridge.stopper();
-    ctrlc::set_handler(stop).map_err(|e| format!("cannot install the signal handler: {e}"))?;
+    let hil = a.hil.is_some();
+    let signals = std::sync::atomic::AtomicUsize::new(0);
+    ctrlc::set_handler(
+        move || match signals.fetch_add(1, std::sync::atomic::Ordering::SeqCst) {
+            0 => stop(),
+            _ if hil => eprintln!(
+                "bridge: stopping once the step in progress ends (a hardware run idles its \
+                 driver first)"
+            ),
+            _ => {
+                eprintln!(
+                    "bridge: second signal: exiting now, without waiting for the request in \
+                     progress (the instance is not terminated)"
+                );
+                std::process::exit(EXIT_SECOND_SIGNAL);
+            }
+        },
+    )
+    .map_err(|e| format!("cannot install the signal handler: {e}"))?;
     bridge.wait()
 }

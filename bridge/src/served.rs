@@ -4,33 +4,54 @@
 //! order is what makes concurrent clients well defined.
 //!
 //! Requests that FMI 2.0 forbids, or that would put the FMU in its error
-//! state for nothing (a fixed parameter set while running, a step that
-//! cannot advance time, a non-finite Real), are refused here, before the
-//! FMU sees them, from what the model description says: a client mistake
-//! leaves the instance as it was. Everything a request asks is checked
-//! before any of it is applied.
+//! state for nothing (a fixed parameter set while running, a value outside
+//! its `min`/`max`, a step from another communication point or after a
+//! discarded one, a non-finite Real), are refused here, before the FMU
+//! sees them, from what the model description says and what the bridge
+//! knows of the run ([`crate::checks`]): a client mistake leaves the
+//! instance as it was. Everything a request asks is checked before any of
+//! it is applied.
+//!
+//! An fmi2Error that the FMU answers all the same is, as FMI 2.0 says
+//! (2.1.3), the end of the run: the instance is in its error state, and
+//! only reads, `reset` and `state/restore` (a state saved before) are
+//! served. One exception: before initialisation nothing is lost by an
+//! fmi2Reset, so a `set` the FMU refuses is undone that way (the values of
+//! earlier requests applied again), and the instance stays usable.
 
+use crate::checks::{check_step, check_stop, same_time, typed_value, Typed};
 use crate::protocol::{
-    Description, InitRequest, StateInfo, StateList, StepReply, StepStatus, VariableInfo,
+    Description, ErrorKind, InitRequest, StateList, StepReply, StepStatus, VariableInfo,
 };
+use crate::state_store::{Saved, StateStore};
 use fmi_import::{
     Causality, Fmu, Instance, ScalarVariable, StartValue, Status, ValueType, Variability,
 };
 use serde_json::{Map, Value};
-use std::collections::BTreeMap;
 
-/// An error for the client: the message and what the FMU logged meanwhile.
+pub use crate::checks::MIN_RELATIVE_STEP;
+pub use crate::state_store::Limits;
+
+/// An error for the client: the message, what the FMU logged meanwhile,
+/// and what it means for the instance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Failure {
     pub message: String,
     pub log: Vec<String>,
+    pub kind: ErrorKind,
 }
 
 impl Failure {
+    /// A refusal: nothing changed.
     pub fn new(message: impl Into<String>) -> Failure {
+        Failure::of(ErrorKind::Refused, message)
+    }
+
+    pub fn of(kind: ErrorKind, message: impl Into<String>) -> Failure {
         Failure {
             message: message.into(),
             log: Vec::new(),
+            kind,
         }
     }
 }
@@ -43,49 +64,10 @@ impl From<fmi_import::Error> for Failure {
 
 pub type Res<T> = Result<T, Failure>;
 
-/// Bounds of the bridge's state store.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Limits {
-    /// Saved states held at most; `state/save` beyond it is refused.
-    pub max_states: usize,
-    /// Bytes of saved states held at most.
-    pub max_state_bytes: usize,
-}
-
-impl Default for Limits {
-    fn default() -> Limits {
-        Limits {
-            max_states: 1000,
-            max_state_bytes: 256 << 20,
-        }
-    }
-}
-
-/// The smallest step the bridge passes on, relative to `max(|t|, 1)`:
-/// below it a step cannot advance time by a meaningful amount (an FMU's
-/// integrator reports a step-size underflow, an fmi2Error, or time does
-/// not move at all: `t + h == t`). 1e-12 s at t = 1 s is still a thousand
-/// times finer than any sensible communication step.
-pub const MIN_RELATIVE_STEP: f64 = 1e-12;
-
 struct Output {
     name: String,
     ty: ValueType,
     vr: u32,
-}
-
-struct Saved {
-    time: f64,
-    terminated: bool,
-    bytes: Vec<u8>,
-}
-
-/// A value checked against the variable's type, ready for the FMU.
-enum Typed {
-    Real(f64),
-    Integer(i32),
-    Boolean(bool),
-    String(String),
 }
 
 pub struct Served {
@@ -101,6 +83,9 @@ pub struct Served {
     initialized: bool,
     /// The FMU said the simulation is over (fmi2Terminated after a Discard).
     terminated: bool,
+    /// The last step ended early with fmi2Discard and the simulation is not
+    /// over (StepFailed): FMI allows no step and no set from there.
+    step_failed: bool,
     /// fmi2Terminate was called on request.
     ended: bool,
     /// The FMU answered fmi2Error (or fmi2Fatal): why. Only reset and
@@ -115,10 +100,7 @@ pub struct Served {
     /// The bridge's own start values (`--set`, `--hil`): applied after
     /// every reset too, as the served instance's defaults.
     base: Map<String, Value>,
-    states: BTreeMap<u64, Saved>,
-    state_bytes: usize,
-    next_state: u64,
-    limits: Limits,
+    states: StateStore,
     /// What the FMU logged during the last request.
     last_log: Vec<String>,
 }
@@ -168,24 +150,32 @@ impl Served {
             time: 0.0,
             initialized: false,
             terminated: false,
+            step_failed: false,
             ended: false,
             failed: None,
             fatal: false,
             sets: Vec::new(),
             experiment: InitRequest::default(),
             base: Map::new(),
-            states: BTreeMap::new(),
-            state_bytes: 0,
-            next_state: 1,
-            limits,
+            states: StateStore::new(limits),
             last_log: Vec::new(),
         };
         s.inst.take_log();
         Ok(s)
     }
 
+    /// The communication point the next step starts from: the time
+    /// reached, or before initialisation the experiment's start.
     pub fn time(&self) -> f64 {
-        self.time
+        if self.initialized {
+            self.time
+        } else {
+            self.experiment.start_time.unwrap_or(0.0)
+        }
+    }
+    /// This run of the bridge (the token in every state reference).
+    pub fn run(&self) -> &str {
+        self.states.run()
     }
     pub fn initialized(&self) -> bool {
         self.initialized
@@ -195,6 +185,10 @@ impl Served {
     }
     pub fn saved_states(&self) -> usize {
         self.states.len()
+    }
+    /// The last step ended early with fmi2Discard, short of the end.
+    pub fn step_failed(&self) -> bool {
+        self.step_failed
     }
     /// Why the FMU is in its error state, if it is.
     pub fn failed(&self) -> Option<&str> {
@@ -232,6 +226,7 @@ impl Served {
             variables,
             outputs: self.outputs.iter().map(|o| o.name.clone()).collect(),
             model_description: xml.ok(),
+            run: self.run().to_string(),
         }
     }
 
@@ -264,27 +259,69 @@ impl Served {
     /// An FMU call's error as a failure; an fmi2Error or fmi2Fatal from the
     /// FMU itself puts the instance in its error state.
     fn fmu_error(&mut self, e: fmi_import::Error) -> Failure {
-        if let fmi_import::Error::Fmi { status, .. } = &e {
-            if matches!(status, Status::Error | Status::Fatal) {
-                self.fatal |= *status == Status::Fatal;
-                self.failed = Some(e.to_string());
-            }
+        let status = match &e {
+            fmi_import::Error::Fmi { status, .. } => Some(*status),
+            _ => None,
+        };
+        let mut f = Failure::from(e);
+        if let Some(status @ (Status::Error | Status::Fatal)) = status {
+            self.fatal |= status == Status::Fatal;
+            self.failed = Some(f.message.clone());
+            f.kind = if self.fatal {
+                ErrorKind::Fatal
+            } else {
+                ErrorKind::Failed
+            };
         }
-        Failure::from(e)
+        f
     }
 
     /// Refuses requests while the FMU is in its error state.
     fn usable(&self) -> Res<()> {
         match &self.failed {
             None => Ok(()),
-            Some(why) if self.fatal => Err(Failure::new(format!(
-                "the FMU answered fmi2Fatal ({why}): it cannot be called any more; restart the bridge"
-            ))),
-            Some(why) => Err(Failure::new(format!(
-                "the FMU is in its error state ({why}): only `reset` and `state/restore` \
-                 are served until one of them succeeds"
-            ))),
+            Some(why) if self.fatal => Err(Failure::of(
+                ErrorKind::Fatal,
+                format!(
+                    "the FMU answered fmi2Fatal ({why}): it cannot be called any more; restart \
+                     the bridge"
+                ),
+            )),
+            Some(why) => Err(Failure::of(
+                ErrorKind::Failed,
+                format!(
+                    "the FMU is in its error state ({why}): only `reset` and `state/restore` \
+                     are served until one of them succeeds"
+                ),
+            )),
         }
+    }
+
+    /// Refuses a set or a step where FMI allows none: after fmi2Terminate,
+    /// at the end of the simulation, after a discarded step.
+    fn running(&self, what: &str) -> Res<()> {
+        if self.ended {
+            return Err(Failure::new(format!(
+                "no {what} after `terminate` (fmi2Terminate): `reset` to start again, or \
+                 `state/restore` a saved state"
+            )));
+        }
+        if self.terminated {
+            return Err(Failure::new(format!(
+                "no {what}: the simulation has terminated at t = {} (the FMU said so with \
+                 fmi2Discard); `reset` to start again, or `state/restore` a saved state",
+                self.time
+            )));
+        }
+        if self.step_failed {
+            return Err(Failure::new(format!(
+                "no {what}: the last step ended early at t = {} with fmi2Discard (FMI allows \
+                 no further step or set from there); `state/restore` a state saved before it \
+                 (and take shorter steps), or `reset`",
+                self.time
+            )));
+        }
+        Ok(())
     }
 
     fn variable(&self, name: &str) -> Res<&ScalarVariable> {
@@ -316,58 +353,89 @@ impl Served {
                 )))
             }
         }
-        let wrong = |want: &str| Failure::new(format!("`{name}` is {want}, got {value}"));
-        let typed = match v.value_type {
-            ValueType::Real => {
-                let x = value
-                    .as_f64()
-                    .ok_or_else(|| wrong("a Real (a JSON number)"))?;
-                Typed::Real(x)
-            }
-            ValueType::Integer | ValueType::Enumeration => {
-                let i = value
-                    .as_i64()
-                    .and_then(|i| i32::try_from(i).ok())
-                    .ok_or_else(|| wrong("an Integer (a JSON integer within 32 bits)"))?;
-                Typed::Integer(i)
-            }
-            ValueType::Boolean => Typed::Boolean(
-                value
-                    .as_bool()
-                    .ok_or_else(|| wrong("a Boolean (true or false)"))?,
-            ),
-            ValueType::String => {
-                let s = value.as_str().ok_or_else(|| wrong("a String"))?;
-                if s.contains('\0') {
-                    return Err(wrong("a String without NUL characters"));
-                }
-                Typed::String(s.to_string())
-            }
-        };
+        let typed = typed_value(v, value)?;
         Ok((v.value_reference, v.value_type, typed))
     }
 
-    fn apply(&mut self, vr: u32, value: &Typed) -> Res<()> {
-        let r = match value {
-            Typed::Real(x) => self.inst.set_real(&[vr], &[*x]),
-            Typed::Integer(i) => self.inst.set_integer(&[vr], &[*i]),
-            Typed::Boolean(b) => self.inst.set_boolean(&[vr], &[*b]),
-            Typed::String(s) => self.inst.set_string(&[vr], &[s]),
-        };
+    /// Applies checked values, one FMU call per type (so that an FMU that
+    /// applies a call all or nothing, as FMI intends, keeps each type's
+    /// values together).
+    fn apply_all(&mut self, values: &[(u32, Typed)]) -> Res<()> {
+        let (mut reals, mut ints, mut bools, mut strings) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (vr, t) in values {
+            match t {
+                Typed::Real(x) => reals.push((*vr, *x)),
+                Typed::Integer(i) => ints.push((*vr, *i)),
+                Typed::Boolean(b) => bools.push((*vr, *b)),
+                Typed::String(s) => strings.push((*vr, s.as_str())),
+            }
+        }
+        fn split<T: Copy>(v: &[(u32, T)]) -> (Vec<u32>, Vec<T>) {
+            v.iter().copied().unzip()
+        }
+        let inst = &self.inst;
+        let r = Ok(())
+            .and_then(|_| match split(&reals) {
+                (vr, _) if vr.is_empty() => Ok(()),
+                (vr, x) => inst.set_real(&vr, &x),
+            })
+            .and_then(|_| match split(&ints) {
+                (vr, _) if vr.is_empty() => Ok(()),
+                (vr, i) => inst.set_integer(&vr, &i),
+            })
+            .and_then(|_| match split(&bools) {
+                (vr, _) if vr.is_empty() => Ok(()),
+                (vr, b) => inst.set_boolean(&vr, &b),
+            })
+            .and_then(|_| match split(&strings) {
+                (vr, _) if vr.is_empty() => Ok(()),
+                (vr, st) => inst.set_string(&vr, &st),
+            });
         r.map_err(|e| self.fmu_error(e))
     }
 
-    /// Checks every value, then applies them all (none if any is refused).
+    /// Checks every value, then applies them all (none if any is refused:
+    /// by the bridge's checks, or before initialisation by the FMU, whose
+    /// refusal is undone with a reset).
     fn set_checked(&mut self, values: &Map<String, Value>) -> Res<()> {
         let checked = values
             .iter()
-            .map(|(n, v)| self.check_set(n, v))
+            .map(|(n, v)| self.check_set(n, v).map(|(vr, _, t)| (vr, t)))
             .collect::<Res<Vec<_>>>()?;
-        for ((name, value), (vr, _, typed)) in values.iter().zip(&checked) {
-            self.apply(*vr, typed)?;
-            if !self.initialized {
-                self.sets.push((name.clone(), value.clone()));
+        if checked.is_empty() {
+            return Ok(());
+        }
+        if let Err(mut refused) = self.apply_all(&checked) {
+            if self.initialized {
+                // A running FMU's fmi2Error cannot be undone without a
+                // state saved before it: the run is in its error state.
+                return Err(refused);
             }
+            // Nothing but the values set so far to lose: fmi2Reset and
+            // those values again, and the request is as if never sent.
+            match self.reset_underneath() {
+                Ok(()) => {
+                    refused.message = format!(
+                        "the FMU refused the request ({}); nothing was set (the instance was \
+                         reset underneath and the values set before applied again)",
+                        refused.message
+                    );
+                    refused.kind = ErrorKind::Refused;
+                }
+                Err(e) => {
+                    refused.message = format!(
+                        "the FMU refused the request ({}), and resetting it failed too ({})",
+                        refused.message, e.message
+                    );
+                    refused.kind = e.kind;
+                }
+            }
+            return Err(refused);
+        }
+        if !self.initialized {
+            self.sets
+                .extend(values.iter().map(|(n, v)| (n.clone(), v.clone())));
         }
         Ok(())
     }
@@ -376,11 +444,7 @@ impl Served {
     pub fn set(&mut self, values: &Map<String, Value>) -> Res<()> {
         self.logged(|s| {
             s.usable()?;
-            if s.ended {
-                return Err(Failure::new(
-                    "the instance was terminated (fmi2Terminate); `reset` to start again",
-                ));
-            }
+            s.running("set")?;
             s.set_checked(values)
         })
     }
@@ -458,6 +522,7 @@ impl Served {
     }
 
     fn check_experiment(e: &InitRequest) -> Res<()> {
+        // (fmi2SetupExperiment's arguments, before the FMU sees them.)
         let finite = |x: Option<f64>| x.is_none_or(f64::is_finite);
         if !(finite(e.start_time) && finite(e.stop_time) && finite(e.tolerance)) {
             return Err(Failure::new(
@@ -505,16 +570,15 @@ impl Served {
         self.failed = None;
         self.initialized = false;
         self.terminated = false;
+        self.step_failed = false;
         self.ended = false;
         self.time = 0.0;
-        let sets = std::mem::take(&mut self.sets);
-        for (n, v) in &sets {
-            if let Ok((vr, _, typed)) = self.check_set(n, v) {
-                self.apply(vr, &typed)?;
-            }
-        }
-        self.sets = sets;
-        Ok(())
+        let checked: Vec<(u32, Typed)> = self
+            .sets
+            .iter()
+            .filter_map(|(n, v)| self.check_set(n, v).ok().map(|(vr, _, t)| (vr, t)))
+            .collect();
+        self.apply_all(&checked)
     }
 
     fn ensure_initialized(&mut self) -> Res<()> {
@@ -588,27 +652,11 @@ impl Served {
         Ok((map, flat))
     }
 
-    /// Checks a step size from `from`.
-    fn check_step(from: f64, h: f64) -> Res<()> {
-        if !(h.is_finite() && h > 0.0) {
-            return Err(Failure::new(format!(
-                "the step size must be positive and finite, got {h}"
-            )));
-        }
-        let min = MIN_RELATIVE_STEP * from.abs().max(1.0);
-        if h < min || from + h == from {
-            return Err(Failure::new(format!(
-                "the step size {h:e} is too small to advance time from t = {from} \
-                 (the least is {min:e}, {MIN_RELATIVE_STEP:e} of max(|t|, 1))"
-            )));
-        }
-        Ok(())
-    }
-
-    /// `step`: by `h`, from `current_time` if given (passed to fmi2DoStep
-    /// as it is), else from the time the bridge reached (the running sum of
-    /// the steps, as a master's would be). Inputs are checked with the
-    /// step, then applied, then the FMU steps.
+    /// `step`: by `h`, from `current_time` if given (it must be the time the
+    /// bridge reached, within rounding, and is passed to fmi2DoStep as it
+    /// is), else from that time (the running sum of the steps, as a
+    /// master's would be). Inputs are checked with the step, then applied,
+    /// then the FMU steps.
     pub fn step(
         &mut self,
         current_time: Option<f64>,
@@ -617,23 +665,25 @@ impl Served {
     ) -> Res<(StepReply, Vec<f64>)> {
         self.logged(|s| {
             s.usable()?;
-            if s.terminated() {
-                return Err(Failure::new(format!(
-                    "the simulation has terminated at t = {}; `reset` to start again",
-                    s.time
-                )));
-            }
-            let from = current_time.unwrap_or(if s.initialized {
-                s.time
-            } else {
-                s.experiment.start_time.unwrap_or(0.0)
-            });
-            if !from.is_finite() {
-                return Err(Failure::new(format!(
-                    "current_time must be finite, got {from}"
-                )));
-            }
-            Served::check_step(from, h)?;
+            s.running("step")?;
+            let now = s.time();
+            let from = match current_time {
+                None => now,
+                Some(t) if !t.is_finite() => {
+                    return Err(Failure::new(format!(
+                        "current_time must be finite, got {t}"
+                    )))
+                }
+                Some(t) if !same_time(t, now) => {
+                    return Err(Failure::new(format!(
+                        "current_time {t} is not the instance's communication point {now} \
+                         (FMI 2.0: a step starts where the last one ended)"
+                    )))
+                }
+                Some(t) => t,
+            };
+            check_step(from, h)?;
+            check_stop(from + h, s.experiment.stop_time)?;
             for (n, v) in inputs {
                 let var = s.variable(n)?;
                 if var.causality != Causality::Input {
@@ -656,6 +706,7 @@ impl Served {
             };
             if status == StepStatus::Discard {
                 s.terminated = s.inst.terminated().unwrap_or(false);
+                s.step_failed = !s.terminated;
                 s.time = s.inst.last_successful_time().unwrap_or(from);
             } else {
                 s.time = from + h;
@@ -700,6 +751,7 @@ impl Served {
             s.inst.reset().map_err(|e| s.fmu_error(e))?;
             s.initialized = false;
             s.terminated = false;
+            s.step_failed = false;
             s.ended = false;
             s.failed = None;
             s.time = 0.0;
@@ -738,84 +790,56 @@ impl Served {
                      `reset` returns there)",
                 ));
             }
-            let l = s.limits;
-            if s.states.len() >= l.max_states || s.state_bytes >= l.max_state_bytes {
-                return Err(Failure::new(format!(
-                    "the state store is full ({} states, {} bytes; the cap is {} states or {} \
-                     bytes): free states with `state/drop`",
-                    s.states.len(),
-                    s.state_bytes,
-                    l.max_states,
-                    l.max_state_bytes
-                )));
-            }
+            s.states.check_room()?;
             let bytes = s.inst.serialize_state().map_err(|e| s.fmu_error(e))?;
-            let id = s.next_state;
-            s.next_state += 1;
-            s.state_bytes += bytes.len();
-            s.states.insert(
-                id,
-                Saved {
-                    time: s.time,
-                    terminated: s.terminated,
-                    bytes,
-                },
-            );
+            let id = s.states.insert(Saved {
+                time: s.time,
+                terminated: s.terminated,
+                step_failed: s.step_failed,
+                ended: s.ended,
+                bytes,
+            })?;
             Ok((id, s.time))
         })
     }
 
-    /// `state/restore`. From the FMU's error state too, as FMI 2.0 allows
-    /// for a state saved before the error: the instance is reset,
-    /// initialised again with the same values and then given the state.
-    pub fn restore_state(&mut self, id: u64) -> Res<f64> {
+    /// `state/restore` (`run`, if given, must be this bridge's). From the
+    /// FMU's error state too, as FMI 2.0 allows for a state saved before
+    /// the error, and after `terminate` (FMI 2.0 allows fmi2SetFMUstate in
+    /// the Terminated state): the instance is reset, initialised again with
+    /// the same values and then given the state. The run is where the
+    /// state was: a state saved after a discarded step, at the end of the
+    /// simulation or after `terminate` restores to just that.
+    pub fn restore_state(&mut self, id: u64, run: Option<&str>) -> Res<f64> {
         self.logged(|s| {
             if s.fatal {
                 s.usable()?;
             }
-            if !s.states.contains_key(&id) {
-                return Err(Failure::new(format!("no saved state with id {id}")));
-            }
+            s.states.get(id, run)?;
             if s.failed.is_some() || s.ended {
                 s.reset_underneath()?;
             }
             s.ensure_initialized()?;
-            let saved = &s.states[&id];
-            let (time, terminated) = (saved.time, saved.terminated);
-            if let Err(e) = s.inst.deserialize_state(&saved.bytes) {
+            let saved = s.states.get(id, run)?;
+            let (time, terminated, step_failed, ended) =
+                (saved.time, saved.terminated, saved.step_failed, saved.ended);
+            let r = s.inst.deserialize_state(&saved.bytes);
+            if let Err(e) = r {
                 return Err(s.fmu_error(e));
             }
-            (s.time, s.terminated) = (time, terminated);
+            (s.time, s.terminated, s.step_failed, s.ended) = (time, terminated, step_failed, ended);
             Ok(time)
         })
     }
 
     /// `state/drop`.
-    pub fn drop_state(&mut self, id: u64) -> Res<()> {
-        let saved = self
-            .states
-            .remove(&id)
-            .ok_or_else(|| Failure::new(format!("no saved state with id {id}")))?;
-        self.state_bytes -= saved.bytes.len();
-        Ok(())
+    pub fn drop_state(&mut self, id: u64, run: Option<&str>) -> Res<()> {
+        self.states.remove(id, run)
     }
 
-    /// `state/list`.
-    pub fn list_states(&self) -> StateList {
-        StateList {
-            states: self
-                .states
-                .iter()
-                .map(|(&id, s)| StateInfo {
-                    id,
-                    time: s.time,
-                    bytes: s.bytes.len(),
-                })
-                .collect(),
-            bytes: self.state_bytes,
-            max_states: self.limits.max_states,
-            max_bytes: self.limits.max_state_bytes,
-        }
+    /// `state/list`: the page after state `after`.
+    pub fn list_states(&self, after: Option<u64>) -> StateList {
+        self.states.list(after)
     }
 
     /// Ends the instance cleanly (fmi2Terminate if it was running; the

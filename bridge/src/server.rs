@@ -15,8 +15,9 @@
 
 use crate::keys::Keys;
 use crate::protocol::{
-    decode_bin_step, encode_bin, parse_strict, valid_driver_id, DriverRef, ErrorReply, InitRequest,
-    StateRef, Status, StepReply, StepRequest,
+    decode_bin_step, encode_bin, parse_strict, valid_driver_id, ClaimReply, DriverRef, ErrorKind,
+    ErrorReply, InitRequest, ReleaseRequest, StateListRequest, StateRef, Status, StepReply,
+    StepRequest,
 };
 use crate::served::{Failure, Limits, Res, Served};
 use fmi_import::Fmu;
@@ -136,6 +137,12 @@ enum Cmd {
     Shutdown,
 }
 
+/// How long a stopping bridge keeps answering once its queue is quiet,
+/// before it leaves the network: requests that Zenoh delivers only now
+/// (they waited behind a long step served in Zenoh's own callback) get
+/// "the bridge is shutting down" rather than no reply at all.
+pub const SHUTDOWN_GRACE: Duration = Duration::from_millis(200);
+
 /// The selector parameters the bridge knows.
 #[derive(Default)]
 struct Params {
@@ -143,8 +150,27 @@ struct Params {
     driver: Option<String>,
 }
 
+fn shutting_down() -> Failure {
+    Failure::of(ErrorKind::ShuttingDown, "the bridge is shutting down")
+}
+
+/// Refuses a selector parameter given twice (`format=json;format=bin`):
+/// which one counts would be a guess.
+fn no_repeats<'a>(keys: impl Iterator<Item = &'a str>) -> Res<()> {
+    let mut seen = HashSet::new();
+    for k in keys {
+        if !seen.insert(k) {
+            return Err(Failure::new(format!(
+                "selector parameter `{k}` is given more than once"
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn params(q: &Query) -> Res<Params> {
     let mut p = Params::default();
+    no_repeats(q.parameters().iter().map(|(k, _)| k))?;
     for (k, v) in q.parameters().iter() {
         match k {
             "format" => match v {
@@ -174,6 +200,19 @@ fn params(q: &Query) -> Res<Params> {
     Ok(p)
 }
 
+/// `describe` takes neither a payload nor parameters (Zenoh's own `_`
+/// ones aside), like every other reading request.
+fn describe_request(q: &Query) -> Res<()> {
+    no_payload(q, "describe")?;
+    no_repeats(q.parameters().iter().map(|(k, _)| k))?;
+    match q.parameters().iter().find(|(k, _)| !k.starts_with('_')) {
+        Some((k, _)) => Err(Failure::new(format!(
+            "unknown selector parameter `{k}` (describe takes none)"
+        ))),
+        None => Ok(()),
+    }
+}
+
 fn json_bytes(v: &impl serde::Serialize) -> Vec<u8> {
     serde_json::to_vec(v).expect("plain data serialises")
 }
@@ -190,6 +229,7 @@ fn reply_err(q: &Query, f: &Failure) {
     let e = ErrorReply {
         error: f.message.clone(),
         log: f.log.clone(),
+        kind: f.kind,
     };
     let _ = q
         .reply_err(json_bytes(&e))
@@ -221,8 +261,47 @@ fn payload_json(q: &Query) -> Res<Option<Value>> {
         .map_err(|e| Failure::new(format!("malformed JSON payload: {e}")))
 }
 
-fn parse<T: serde::de::DeserializeOwned>(v: Value, what: &str) -> Res<T> {
+/// A request that is a JSON object, as `what` (serde would also take a
+/// struct from an array, `[0.001]` for `{"h": 0.001}`: refused here).
+fn parse<T: serde::de::DeserializeOwned>(v: Value, what: &str, form: &str) -> Res<T> {
+    if !v.is_object() {
+        return Err(Failure::new(format!(
+            "a {what} request is a JSON object {form}, got {v}"
+        )));
+    }
     serde_json::from_value(v).map_err(|e| Failure::new(format!("bad {what} request: {e}")))
+}
+
+/// The payload of a request that takes an optional JSON object.
+fn payload_object<T: serde::de::DeserializeOwned + Default>(
+    q: &Query,
+    what: &str,
+    form: &str,
+) -> Res<T> {
+    match payload_json(q)? {
+        None => Ok(T::default()),
+        Some(v) => parse(v, what, form),
+    }
+}
+
+/// The payload of a request that takes a JSON object.
+fn payload_required<T: serde::de::DeserializeOwned>(q: &Query, what: &str, form: &str) -> Res<T> {
+    match payload_json(q)? {
+        None => Err(Failure::new(format!("a {what} request is {form}"))),
+        Some(v) => parse(v, what, form),
+    }
+}
+
+/// Refuses content for a request that takes none (it would be ignored,
+/// hiding the client's mistake).
+fn no_payload(q: &Query, what: &str) -> Res<()> {
+    if q.payload().is_some_and(|p| !p.is_empty()) {
+        return Err(Failure::new(format!(
+            "`{what}` takes no payload (got {} bytes)",
+            q.payload().map_or(0, |p| p.len())
+        )));
+    }
+    Ok(())
 }
 
 struct Server {
@@ -242,15 +321,15 @@ struct Server {
     restart_clock: bool,
     /// The one driver, while the instance is claimed.
     driver: Option<String>,
+    /// The key of that claim, which `release` needs.
+    claim_key: Option<String>,
     /// Driver tokens alive now.
     drivers_alive: HashSet<String>,
 }
 
 impl Server {
     fn served(&mut self) -> Res<&mut Served> {
-        self.served
-            .as_mut()
-            .ok_or_else(|| Failure::new("the bridge is shutting down"))
+        self.served.as_mut().ok_or_else(shutting_down)
     }
 
     /// Publishes a step on `out` (the JSON already made for the reply, if
@@ -296,7 +375,8 @@ impl Server {
             None => Ok((None, self.default_step, Map::new())),
             Some(Value::Number(n)) => Ok((None, n.as_f64().unwrap_or(f64::NAN), Map::new())),
             Some(v) => {
-                let r: StepRequest = parse(v, "step")?;
+                let form = "{\"h\": ...} or {\"until\": ...}, or a bare number (h)";
+                let r: StepRequest = parse(v, "step", form)?;
                 let from = r.current_time;
                 let served = self.served()?;
                 let h = served.step_size(r.h, r.until, from.unwrap_or(served.time()))?;
@@ -306,20 +386,33 @@ impl Server {
     }
 
     /// Whether a request with these parameters may change the instance.
+    /// A request that names a driver without the claim is told so with
+    /// [`ErrorKind::NoClaim`]: the instance is no longer the one it drove.
     fn gate(&self, p: &Params) -> Res<()> {
         match (&self.driver, &p.driver) {
             (None, None) => Ok(()),
             (Some(h), Some(d)) if h == d => Ok(()),
-            (Some(h), _) => Err(Failure::new(format!(
+            (Some(h), None) => Err(Failure::new(format!(
                 "{} is driven by `{h}` (one driver per instance); others may watch: \
                  describe, get, state/list, @/status, out",
                 self.keys.prefix
             ))),
-            (None, Some(d)) => Err(Failure::new(format!(
-                "driver `{d}` holds no claim on {} (it was released, or its liveliness token \
-                 went away: a closed session or a dropped link); claim again",
-                self.keys.prefix
-            ))),
+            (Some(h), Some(d)) => Err(Failure::of(
+                ErrorKind::NoClaim,
+                format!(
+                    "driver `{d}` holds no claim on {}: it is driven by `{h}` now",
+                    self.keys.prefix
+                ),
+            )),
+            (None, Some(d)) => Err(Failure::of(
+                ErrorKind::NoClaim,
+                format!(
+                    "driver `{d}` holds no claim on {} (it was released, its liveliness token \
+                     went away: a closed session or a dropped link, or the bridge restarted); \
+                     claim again",
+                    self.keys.prefix
+                ),
+            )),
         }
     }
 
@@ -378,10 +471,11 @@ impl Server {
                     publish = Some((reply, json, flat));
                 }
                 Op::Init => {
-                    let req: InitRequest = match payload_json(&q)? {
-                        None => InitRequest::default(),
-                        Some(v) => parse(v, "init")?,
-                    };
+                    let req: InitRequest = payload_object(
+                        &q,
+                        "init",
+                        "{\"start_time\", \"stop_time\", \"tolerance\"} (all optional)",
+                    )?;
                     let (mut reply, flat) = self.served()?.initialize(&req)?;
                     reply.log = self.served()?.take_last_log();
                     self.reply_step(&q, &self.keys.init(), p.bin, &reply, &flat);
@@ -410,10 +504,12 @@ impl Server {
                     reply_json(&q, &self.keys.get(), &values);
                 }
                 Op::Terminate => {
+                    no_payload(&q, "terminate")?;
                     self.served()?.terminate_request()?;
                     reply_json(&q, &self.keys.terminate(), &serde_json::json!({"ok": true}));
                 }
                 Op::Reset => {
+                    no_payload(&q, "reset")?;
                     let served = self.served()?;
                     served.reset()?;
                     let time = served.time();
@@ -422,64 +518,63 @@ impl Server {
                     reply_json(&q, &self.keys.reset(), &serde_json::json!({"time": time}));
                 }
                 Op::Save => {
-                    let (id, time) = self.served()?.save_state()?;
+                    no_payload(&q, "state/save")?;
+                    let served = self.served()?;
+                    let (id, time) = served.save_state()?;
                     let r = StateRef {
                         id,
                         time: Some(time),
+                        run: Some(served.run().to_string()),
                     };
                     reply_json(&q, &self.keys.state_save(), &r);
                 }
                 Op::Restore | Op::Drop => {
-                    let r: StateRef = payload_json(&q)?
-                        .and_then(|v| serde_json::from_value(v).ok())
-                        .ok_or_else(|| Failure::new("a state request is {\"id\": n}"))?;
+                    let form = "{\"id\": n} (and the \"run\" of state/save's reply)";
+                    let r: StateRef = payload_required(&q, "state", form)?;
+                    let run = r.run.as_deref();
                     if op == Op::Drop {
-                        self.served()?.drop_state(r.id)?;
-                        reply_json(
-                            &q,
-                            &self.keys.state_drop(),
-                            &StateRef {
-                                id: r.id,
-                                time: None,
-                            },
-                        );
+                        self.served()?.drop_state(r.id, run)?;
+                        let reply = StateRef { time: None, ..r };
+                        reply_json(&q, &self.keys.state_drop(), &reply);
                     } else {
-                        let time = self.served()?.restore_state(r.id)?;
-                        self.halted = None;
-                        self.restart_clock = true;
-                        let r = StateRef {
+                        let served = self.served()?;
+                        let time = served.restore_state(r.id, run)?;
+                        let reply = StateRef {
                             id: r.id,
                             time: Some(time),
+                            run: Some(served.run().to_string()),
                         };
-                        reply_json(&q, &self.keys.state_restore(), &r);
+                        self.halted = None;
+                        self.restart_clock = true;
+                        reply_json(&q, &self.keys.state_restore(), &reply);
                     }
                 }
                 Op::List => {
-                    let l = self.served()?.list_states();
+                    let r: StateListRequest =
+                        payload_object(&q, "state/list", "{\"after\": id} (optional)")?;
+                    let l = self.served()?.list_states(r.after);
                     reply_json(&q, &self.keys.state_list(), &l);
                 }
-                Op::Claim | Op::Release => {
-                    let r: DriverRef = payload_json(&q)?
-                        .and_then(|v| serde_json::from_value(v).ok())
-                        .ok_or_else(|| {
-                            Failure::new("a claim or release request is {\"driver\": id}")
-                        })?;
-                    if op == Op::Claim {
-                        self.claim(&r.driver)?;
-                        reply_json(&q, &self.keys.claim(), &r);
-                    } else {
-                        if self.driver.as_deref() != Some(r.driver.as_str()) {
-                            return Err(Failure::new(format!(
-                                "`{}` holds no claim on {}",
-                                r.driver, self.keys.prefix
-                            )));
-                        }
-                        self.driver = None;
-                        eprintln!("bridge: {} released by `{}`", self.keys.prefix, r.driver);
-                        reply_json(&q, &self.keys.release(), &r);
-                    }
+                Op::Claim => {
+                    let r: DriverRef = payload_required(&q, "claim", "{\"driver\": id}")?;
+                    let key = self.claim(&r.driver)?;
+                    let reply = ClaimReply {
+                        driver: r.driver,
+                        key,
+                    };
+                    reply_json(&q, &self.keys.claim(), &reply);
+                }
+                Op::Release => {
+                    let r: ReleaseRequest = payload_required(
+                        &q,
+                        "release",
+                        "{\"driver\": id, \"key\": the key of the claim reply}",
+                    )?;
+                    self.release(&r)?;
+                    reply_json(&q, &self.keys.release(), &DriverRef { driver: r.driver });
                 }
                 Op::Status => {
+                    no_payload(&q, "@/status")?;
                     let mut s = self.status.clone();
                     let served = self.served()?;
                     s.time = served.time();
@@ -506,14 +601,16 @@ impl Server {
         }
     }
 
-    fn claim(&mut self, id: &str) -> Res<()> {
+    /// A claim; the key of a new one (a driver that claims again keeps
+    /// the key it has: the bridge never hands it out twice).
+    fn claim(&mut self, id: &str) -> Res<Option<String>> {
         if !valid_driver_id(id) {
             return Err(Failure::new(format!(
                 "`{id}` is not a driver id (letters, digits, `-`, `_`; at most 64)"
             )));
         }
         match &self.driver {
-            Some(h) if h == id => Ok(()),
+            Some(h) if h == id => Ok(None),
             Some(h) => Err(Failure::new(format!(
                 "{} is driven by `{h}` (one driver per instance); others may watch",
                 self.keys.prefix
@@ -525,9 +622,34 @@ impl Server {
             None => {
                 eprintln!("bridge: {} driven by `{id}`", self.keys.prefix);
                 self.driver = Some(id.to_string());
-                Ok(())
+                let key = crate::token::random_token();
+                self.claim_key = Some(key.clone());
+                Ok(Some(key))
             }
         }
+    }
+
+    /// Ends a claim: only with the key that the claim's reply carried, so
+    /// that a tool that reads the driver's id in `@/status` cannot end it
+    /// by mistake (it waits until the driver releases or goes away).
+    fn release(&mut self, r: &ReleaseRequest) -> Res<()> {
+        if self.driver.as_deref() != Some(r.driver.as_str()) {
+            return Err(Failure::new(format!(
+                "`{}` holds no claim on {}",
+                r.driver, self.keys.prefix
+            )));
+        }
+        if self.claim_key.as_deref() != Some(r.key.as_str()) {
+            return Err(Failure::new(format!(
+                "only the session that claimed {} as `{}` may release it (with the key of its \
+                 claim reply); the claim also ends when that driver's liveliness token goes away",
+                self.keys.prefix, r.driver
+            )));
+        }
+        self.driver = None;
+        self.claim_key = None;
+        eprintln!("bridge: {} released by `{}`", self.keys.prefix, r.driver);
+        Ok(())
     }
 
     fn driver_token(&mut self, id: String, alive: bool) {
@@ -542,6 +664,7 @@ impl Server {
                 self.keys.prefix
             );
             self.driver = None;
+            self.claim_key = None;
         }
     }
 
@@ -658,7 +781,7 @@ impl Core {
             // The bridge's thread has ended: the bridge is shutting down.
             self.pending.fetch_sub(1, Ordering::SeqCst);
             if let Cmd::Query(_, q) = cmd {
-                reply_err(&q, &Failure::new("the bridge is shutting down"));
+                reply_err(&q, &shutting_down());
             }
         }
     }
@@ -754,6 +877,7 @@ impl Bridge {
                 halted: None,
                 restart_clock: false,
                 driver: None,
+                claim_key: None,
                 drivers_alive: HashSet::new(),
             }),
             pending: AtomicUsize::new(0),
@@ -817,6 +941,10 @@ impl Bridge {
             session
                 .declare_queryable(dkey.clone())
                 .callback(move |q: Query| {
+                    if let Err(f) = describe_request(&q) {
+                        reply_err(&q, &f);
+                        return;
+                    }
                     let _ = q
                         .reply(dkey.clone(), describe.as_slice().to_vec())
                         .encoding(Encoding::APPLICATION_JSON)
@@ -912,6 +1040,23 @@ impl Drop for Bridge {
     }
 }
 
+/// After the instance is freed: every request still queued, and every one
+/// that arrives until the queue has been quiet for [`SHUTDOWN_GRACE`], is
+/// answered "the bridge is shutting down" (those served in Zenoh's
+/// callback meanwhile get the same answer, as the instance is gone).
+fn answer_the_rest(core: &Core, rx: &mpsc::Receiver<Cmd>) {
+    while let Ok(cmd) = rx.recv_timeout(SHUTDOWN_GRACE) {
+        if matches!(cmd, Cmd::Shutdown) {
+            continue;
+        }
+        core.pending.fetch_sub(1, Ordering::SeqCst);
+        if let Cmd::Query(_, q) = cmd {
+            core.lock().status.requests += 1;
+            reply_err(&q, &shutting_down());
+        }
+    }
+}
+
 /// The bridge's own thread: queued requests, free-running steps in real
 /// time, and the end (terminate and free the instance).
 fn serve_queue(core: &Core, rx: mpsc::Receiver<Cmd>, realtime: Option<f64>) {
@@ -964,6 +1109,8 @@ fn serve_queue(core: &Core, rx: mpsc::Receiver<Cmd>, realtime: Option<f64>) {
                 served.terminate();
             }
             eprintln!("bridge: instance terminated and freed after {steps} steps");
+            drop(s);
+            answer_the_rest(core, &rx);
             return;
         }
         s.serve(cmd);

@@ -3,10 +3,12 @@
 //! Each checks what the tool passed (the instance against the registry of
 //! live ones, NULL arrays, the FMI state), then calls [`Proxy`]. A failure
 //! is logged to the tool's logger and answers fmi2Error. Calls the state
-//! machine forbids and requests the bridge refused change nothing; a call
-//! that got no valid reply (timeout, bridge gone) leaves the proxy in its
-//! error state, since the served instance's state is then unknown: reset,
-//! or restore a saved state. Panics never cross into the tool.
+//! machine forbids and requests the bridge refused change nothing (the
+//! tool may go on, as with the local FMU); a call that got no valid reply
+//! (timeout, bridge gone), or whose reply says the served FMU failed or
+//! the claim is gone, leaves the proxy in its error state, since the
+//! served instance is then not where the tool believes: reset, or restore
+//! a saved state. Panics never cross into the tool.
 
 #![allow(non_snake_case)]
 // The tool passes raw pointers; each function checks them before use.
@@ -14,7 +16,7 @@
 
 use crate::ffi::*;
 use crate::logger::Logger;
-use crate::remote::{resource_dir, Fail, Kind, Mode, Proxy, StateHandle, Val};
+use crate::remote::{resource_dir, run_bytes, run_text, Fail, Kind, Mode, Proxy, StateHandle, Val};
 use std::collections::HashSet;
 use std::ffi::{c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -629,10 +631,22 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    with(c, "fmi2DeSerializeFMUstate", ANY, |_| {
+    with(c, "fmi2DeSerializeFMUstate", ANY, |i| {
         let slot = out(FMUstate, "FMUstate")?;
         let bytes = slice(serializedState.cast::<u8>(), size, "serializedState")?;
         let h = StateHandle::deserialize(bytes)?;
+        // Refused here if the proxy knows the bridge restarted since; else
+        // the bridge refuses it at fmi2SetFMUstate.
+        if h.run != run_bytes(i.proxy.run()) {
+            return Err(format!(
+                "the serialized state was saved by another run of the bridge (run {}; the \
+                 bridge serving {} now is run {}): a bridge keeps its states only while it runs",
+                run_text(&h.run),
+                i.proxy.key(),
+                i.proxy.run()
+            )
+            .into());
+        }
         if slot.is_null() {
             *slot = new_state(h);
         } else {
@@ -708,26 +722,52 @@ pub extern "C" fn fmi2DoStep(
             )
             .into());
         }
-        match i.proxy.do_step(t, h, &i.outputs) {
-            Ok(StepStatus::Ok) => Ok(OK),
-            Ok(StepStatus::Warning) => Ok(WARNING),
-            Ok(StepStatus::Discard) => {
+        // A step the bridge refused (a wrong communication point, past the
+        // stop time) changed nothing, as the local FMU's refusal does; one
+        // whose reply is lost or says the FMU failed ends in `with`.
+        match i.proxy.do_step(t, h, &i.outputs)? {
+            StepStatus::Ok => Ok(OK),
+            StepStatus::Warning => Ok(WARNING),
+            StepStatus::Discard => {
                 i.proxy.mode = Mode::StepFailed;
                 Ok(DISCARD)
-            }
-            Err(f) => {
-                // A failed step: the served FMU may be in its error state.
-                i.proxy.mode = Mode::Error;
-                Err(f)
             }
         }
     })
 }
 
+// Status functions as FMI 2.0 (4.2.3) has them, and as the local FMU
+// answers: the last step's status, fmi2LastSuccessfulTime, fmi2Terminated;
+// fmi2Discard ("not able to return the required status information") for
+// every other kind, with the reason under logStatusDiscard. Nothing to ask
+// the bridge: the proxy's steps are synchronous and it keeps all three.
+
+fn cannot_provide(i: &Instance, function: &str, why: String) -> Out {
+    i.proxy.logger.discard(&format!("{function}: {why}"));
+    Ok(DISCARD)
+}
+
 #[no_mangle]
-pub extern "C" fn fmi2GetStatus(c: fmi2Component, s: c_int, _value: *mut fmi2Status) -> fmi2Status {
-    with(c, "fmi2GetStatus", STATUS, |_| {
-        Err(format!("status kind {s}: the proxy's steps are never asynchronous").into())
+pub extern "C" fn fmi2GetStatus(c: fmi2Component, s: c_int, value: *mut fmi2Status) -> fmi2Status {
+    const F: &str = "fmi2GetStatus";
+    with(c, F, STATUS, |i| {
+        let v = out(value, "value")?;
+        match s {
+            FMI2_DO_STEP_STATUS => {
+                *v = match i.proxy.last_status() {
+                    StepStatus::Ok => OK,
+                    StepStatus::Warning => WARNING,
+                    StepStatus::Discard => DISCARD,
+                };
+                Ok(OK)
+            }
+            FMI2_PENDING_STATUS => cannot_provide(
+                i,
+                F,
+                "no step is pending (the proxy never returns fmi2Pending)".into(),
+            ),
+            _ => cannot_provide(i, F, format!("status kind {s} has no fmi2Status value")),
+        }
     })
 }
 
@@ -737,12 +777,16 @@ pub extern "C" fn fmi2GetRealStatus(
     s: c_int,
     value: *mut fmi2Real,
 ) -> fmi2Status {
-    with(c, "fmi2GetRealStatus", STATUS, |i| match s {
-        FMI2_LAST_SUCCESSFUL_TIME => {
-            *out(value, "value")? = i.proxy.time();
-            Ok(OK)
+    const F: &str = "fmi2GetRealStatus";
+    with(c, F, STATUS, |i| {
+        let v = out(value, "value")?;
+        match s {
+            FMI2_LAST_SUCCESSFUL_TIME => {
+                *v = i.proxy.time();
+                Ok(OK)
+            }
+            _ => cannot_provide(i, F, format!("status kind {s} has no fmi2Real value")),
         }
-        _ => Err(format!("status kind {s} is not a Real status").into()),
     })
 }
 
@@ -750,10 +794,16 @@ pub extern "C" fn fmi2GetRealStatus(
 pub extern "C" fn fmi2GetIntegerStatus(
     c: fmi2Component,
     s: c_int,
-    _value: *mut fmi2Integer,
+    value: *mut fmi2Integer,
 ) -> fmi2Status {
-    with(c, "fmi2GetIntegerStatus", STATUS, |_| {
-        Err(format!("status kind {s} is not an Integer status").into())
+    const F: &str = "fmi2GetIntegerStatus";
+    with(c, F, STATUS, |i| {
+        out(value, "value")?;
+        cannot_provide(
+            i,
+            F,
+            format!("status kind {s}: FMI 2.0 defines no Integer status"),
+        )
     })
 }
 
@@ -763,16 +813,20 @@ pub extern "C" fn fmi2GetBooleanStatus(
     s: c_int,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    with(c, "fmi2GetBooleanStatus", STATUS, |i| match s {
-        FMI2_TERMINATED => {
-            *out(value, "value")? = if i.proxy.terminated() {
-                FMI2_TRUE
-            } else {
-                FMI2_FALSE
-            };
-            Ok(OK)
+    const F: &str = "fmi2GetBooleanStatus";
+    with(c, F, STATUS, |i| {
+        let v = out(value, "value")?;
+        match s {
+            FMI2_TERMINATED => {
+                *v = if i.proxy.terminated() {
+                    FMI2_TRUE
+                } else {
+                    FMI2_FALSE
+                };
+                Ok(OK)
+            }
+            _ => cannot_provide(i, F, format!("status kind {s} has no fmi2Boolean value")),
         }
-        _ => Err(format!("status kind {s} is not a Boolean status").into()),
     })
 }
 
@@ -780,10 +834,15 @@ pub extern "C" fn fmi2GetBooleanStatus(
 pub extern "C" fn fmi2GetStringStatus(
     c: fmi2Component,
     s: c_int,
-    _value: *mut fmi2String,
+    value: *mut fmi2String,
 ) -> fmi2Status {
-    with(c, "fmi2GetStringStatus", STATUS, |_| {
-        let _ = (FMI2_DO_STEP_STATUS, FMI2_PENDING_STATUS);
-        Err(format!("status kind {s}: the proxy's steps are never asynchronous").into())
+    const F: &str = "fmi2GetStringStatus";
+    with(c, F, STATUS, |i| {
+        out(value, "value")?;
+        cannot_provide(
+            i,
+            F,
+            format!("status kind {s}: no String status (fmi2PendingStatus only, and nothing is pending)"),
+        )
     })
 }

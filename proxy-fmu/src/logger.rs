@@ -1,6 +1,8 @@
 //! Messages to the tool's logger (the `logger` of fmi2CallbackFunctions).
 
-use crate::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status, ERROR, OK, WARNING};
+use crate::ffi::{
+    fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status, DISCARD, ERROR, OK, WARNING,
+};
 use std::ffi::CString;
 
 pub struct Logger {
@@ -61,6 +63,13 @@ impl Logger {
     pub fn warning(&self, message: &str) {
         if self.debug {
             self.emit(WARNING, "logStatusWarning", message);
+        }
+    }
+
+    /// Why a call answered fmi2Discard (with debug logging on).
+    pub fn discard(&self, message: &str) {
+        if self.debug {
+            self.emit(DISCARD, "logStatusDiscard", message);
         }
     }
 

@@ -25,8 +25,8 @@ use std::time::{Duration, Instant};
 use wheelbot_bridge_protocol::client::{raw_query, Error as ClientError};
 use wheelbot_bridge_protocol::keys::Keys;
 use wheelbot_bridge_protocol::protocol::{
-    decode_bin, encode_bin_step, Description, DriverRef, InitRequest, StateRef, StepReply,
-    StepStatus,
+    decode_bin, encode_bin_step, ClaimReply, Description, DriverRef, ErrorKind, InitRequest,
+    ReleaseRequest, StateRef, StepReply, StepStatus,
 };
 use wheelbot_bridge_protocol::proxy::{ProxySettings, SETTINGS_FILE, ZENOH_CONFIG_FILE};
 use zenoh::{Session, Wait};
@@ -108,49 +108,122 @@ impl Val {
     }
 }
 
-/// A saved FMU state: the bridge holds it; the proxy's handle knows its id.
+/// A saved FMU state: the bridge holds it; the proxy's handle knows its id
+/// and the bridge run that holds it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateHandle {
     pub id: u64,
+    /// The bridge run's token (`StateRef::run`), as 16 bytes.
+    pub run: [u8; 16],
     pub time: f64,
     pub mode: Mode,
     pub terminated: bool,
+    /// The status of the last step before the state was saved (what
+    /// fmi2GetStatus(fmi2DoStepStatus) answers after it is restored).
+    pub last_status: StepStatus,
     /// Freeing the handle frees the bridge's state, unless it was
     /// serialised (the bytes refer to it, and may be deserialised later).
     pub owned: bool,
 }
 
-const STATE_MAGIC: &[u8; 8] = b"WBPXST01";
-pub const SERIALIZED_STATE_LEN: usize = 8 + 8 + 8 + 2;
+/// Version 2: the bridge run and a checksum (version 1 named neither, so a
+/// reference kept across a bridge restart restored another state).
+const STATE_MAGIC: &[u8; 8] = b"WBPXST02";
+/// magic, run, id, time, mode, terminated, last status, checksum.
+pub const SERIALIZED_STATE_LEN: usize = 8 + 16 + 8 + 8 + 3 + 8;
+
+/// FNV-1a, 64 bits: enough to tell a damaged reference from a real one
+/// (it guards against accidents, not forgers).
+fn checksum(b: &[u8]) -> u64 {
+    b.iter().fold(0xcbf2_9ce4_8422_2325, |h, &x| {
+        (h ^ u64::from(x)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// A run token (32 hex digits) as bytes; anything else as zeros, which no
+/// bridge run has.
+pub fn run_bytes(run: &str) -> [u8; 16] {
+    let mut out = [0u8; 16];
+    if run.len() == 32 {
+        for (i, o) in out.iter_mut().enumerate() {
+            match u8::from_str_radix(&run[2 * i..2 * i + 2], 16) {
+                Ok(x) => *o = x,
+                Err(_) => return [0; 16],
+            }
+        }
+    }
+    out
+}
+
+pub fn run_text(run: &[u8; 16]) -> String {
+    run.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn mode_code(m: Mode) -> u8 {
+    match m {
+        Mode::StepFailed => 1,
+        Mode::Terminated => 2,
+        _ => 0,
+    }
+}
+
+fn status_code(s: StepStatus) -> u8 {
+    match s {
+        StepStatus::Ok => 0,
+        StepStatus::Warning => 1,
+        StepStatus::Discard => 2,
+    }
+}
 
 impl StateHandle {
     pub fn serialize(&self) -> Vec<u8> {
         let mut b = Vec::with_capacity(SERIALIZED_STATE_LEN);
         b.extend_from_slice(STATE_MAGIC);
+        b.extend_from_slice(&self.run);
         b.extend_from_slice(&self.id.to_le_bytes());
         b.extend_from_slice(&self.time.to_le_bytes());
+        b.push(mode_code(self.mode));
         b.push(u8::from(self.terminated));
-        b.push(u8::from(self.mode == Mode::StepFailed));
+        b.push(status_code(self.last_status));
+        let sum = checksum(&b);
+        b.extend_from_slice(&sum.to_le_bytes());
         b
     }
 
     pub fn deserialize(b: &[u8]) -> Result<StateHandle, String> {
         if b.len() != SERIALIZED_STATE_LEN || &b[..8] != STATE_MAGIC {
             return Err(format!(
-                "not a serialized state of a wheelbot proxy FMU ({} bytes)",
-                b.len()
+                "not a serialized state of this wheelbot proxy FMU ({} bytes; a state is {} \
+                 bytes starting with {:?})",
+                b.len(),
+                SERIALIZED_STATE_LEN,
+                String::from_utf8_lossy(STATE_MAGIC)
             ));
         }
+        let body = SERIALIZED_STATE_LEN - 8;
         let u = |i: usize| u64::from_le_bytes(b[i..i + 8].try_into().expect("8"));
+        if checksum(&b[..body]) != u(body) {
+            return Err("the serialized state is damaged (its checksum does not match)".into());
+        }
+        let mode = match b[40] {
+            0 => Mode::StepComplete,
+            1 => Mode::StepFailed,
+            2 => Mode::Terminated,
+            m => return Err(format!("the serialized state has an unknown mode {m}")),
+        };
+        let last_status = match b[42] {
+            0 => StepStatus::Ok,
+            1 => StepStatus::Warning,
+            2 => StepStatus::Discard,
+            s => return Err(format!("the serialized state has an unknown status {s}")),
+        };
         Ok(StateHandle {
-            id: u(8),
-            time: f64::from_bits(u(16)),
-            terminated: b[24] != 0,
-            mode: if b[25] != 0 {
-                Mode::StepFailed
-            } else {
-                Mode::StepComplete
-            },
+            run: b[8..24].try_into().expect("16"),
+            id: u(24),
+            time: f64::from_bits(u(32)),
+            mode,
+            terminated: b[41] != 0,
+            last_status,
             owned: false,
         })
     }
@@ -164,9 +237,12 @@ struct Experiment {
     stop: Option<f64>,
 }
 
-/// A failed call: what to log; the call answers fmi2Error. `lost`: no
-/// valid reply came (a timeout, a bridge that went away, a garbled
-/// reply), so the proxy no longer knows the served instance's state.
+/// A failed call: what to log; the call answers fmi2Error. `lost`: the
+/// served instance is not where the proxy believes it is: no valid reply
+/// came (a timeout, a bridge that went away, a garbled reply), or the
+/// bridge said the FMU failed (fmi2Error, fmi2Fatal) or that this proxy's
+/// claim is gone (a bridge restarted, another driver). Otherwise the
+/// bridge refused the request and nothing changed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fail {
     pub msg: String,
@@ -200,11 +276,19 @@ pub struct Proxy {
     settings: ProxySettings,
     timeout: Duration,
     driver: String,
+    /// The key of this proxy's claim (its release needs it).
+    claim_key: Option<String>,
     _token: zenoh::liveliness::LivelinessToken,
+    /// The served FMU's GUID (checked again when the proxy claims anew).
+    guid: String,
+    /// The bridge run this proxy last heard of (its states carry it).
+    run: String,
     pub mode: Mode,
     experiment: Experiment,
     time: f64,
     terminated: bool,
+    /// The status of the last step (fmi2GetStatus(fmi2DoStepStatus)).
+    last_status: StepStatus,
     /// (kind, value reference) → variable name (the first of aliases).
     names: HashMap<(Kind, u32), String>,
     /// (kind, value reference) → position in `describe.outputs`.
@@ -249,9 +333,16 @@ pub fn resource_dir(uri: &str) -> Res<PathBuf> {
 
 fn client_error(what: &str, e: ClientError) -> Fail {
     match e {
-        ClientError::Remote { error, log } if log.is_empty() => format!("{what}: {error}").into(),
-        ClientError::Remote { error, log } => {
-            format!("{what}: {error} (FMU log: {})", log.join("; ")).into()
+        ClientError::Remote { error, log, kind } => {
+            let msg = if log.is_empty() {
+                format!("{what}: {error}")
+            } else {
+                format!("{what}: {error} (FMU log: {})", log.join("; "))
+            };
+            Fail {
+                msg,
+                lost: kind != ErrorKind::Refused,
+            }
         }
         ClientError::Transport(t) => lost(format!("{what}: {t}")),
         ClientError::Protocol(p) => lost(format!("{what}: bad reply: {p}")),
@@ -284,39 +375,13 @@ impl Proxy {
         let keys = Keys::new(settings.key.clone());
         let connect_timeout = Duration::from_secs_f64(settings.connect_timeout_s);
         let deadline = Instant::now() + connect_timeout;
-        let describe = loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            let attempt = left
-                .min(Duration::from_millis(500))
-                .max(Duration::from_millis(50));
-            match raw_query(&session, &keys.describe(), None, attempt) {
-                Ok(b) => match serde_json::from_slice::<Description>(&b) {
-                    Ok(d) => break d,
-                    Err(e) => {
-                        let _ = session.close().wait();
-                        return Err(format!("{}: bad reply: {e}", keys.describe()));
-                    }
-                },
-                Err(e) if Instant::now() >= deadline => {
-                    let _ = session.close().wait();
-                    return Err(format!(
-                        "no bridge answers {} (Zenoh endpoints {endpoints}) within {:?}: {}",
-                        keys.describe(),
-                        connect_timeout,
-                        client_error("describe", e).msg
-                    ));
-                }
-                Err(_) => std::thread::sleep(Duration::from_millis(50)),
+        let describe = match describe(&session, &keys, guid, deadline) {
+            Ok(d) => d,
+            Err(e) => {
+                let _ = session.close().wait();
+                return Err(format!("{e} (Zenoh endpoints {endpoints})"));
             }
         };
-        if describe.guid != guid {
-            let _ = session.close().wait();
-            return Err(format!(
-                "{} serves an FMU with GUID {}, this proxy was made for {guid}: make the proxy \
-                 again (wheelbot proxy-fmu)",
-                settings.key, describe.guid
-            ));
-        }
         let driver = format!(
             "proxy-{}-{}-{}",
             session.zid(),
@@ -356,11 +421,15 @@ impl Proxy {
             settings,
             timeout,
             driver,
+            claim_key: None,
             _token: token,
+            guid: guid.to_string(),
+            run: describe.run.clone(),
             mode: Mode::Instantiated,
             experiment: Experiment::default(),
             time: 0.0,
             terminated: false,
+            last_status: StepStatus::Ok,
             names,
             output_pos,
             output_kinds,
@@ -394,7 +463,15 @@ impl Proxy {
                 Some(req.clone()),
                 self.timeout,
             ) {
-                Ok(_) => return Ok(()),
+                Ok(b) => {
+                    let r: ClaimReply = serde_json::from_slice(&b)
+                        .map_err(|e| lost(format!("claim: bad reply: {e}")))?;
+                    // A driver that claims again keeps the key it has.
+                    if r.key.is_some() {
+                        self.claim_key = r.key;
+                    }
+                    return Ok(());
+                }
                 Err(ClientError::Remote { error, .. })
                     if error.contains("not seen yet") && Instant::now() < deadline =>
                 {
@@ -420,9 +497,18 @@ impl Proxy {
 
     /// A request as this proxy's driver; its reply's bytes.
     fn request(&self, key: &str, payload: Option<Vec<u8>>, timeout: Duration) -> Res<Vec<u8>> {
+        self.request_raw(key, payload, timeout)
+            .map_err(|e| client_error(key.rsplit('/').next().unwrap_or(key), e))
+    }
+
+    fn request_raw(
+        &self,
+        key: &str,
+        payload: Option<Vec<u8>>,
+        timeout: Duration,
+    ) -> Result<Vec<u8>, ClientError> {
         let selector = format!("{key}?driver={}", self.driver);
         raw_query(&self.session, &selector, payload, timeout)
-            .map_err(|e| client_error(key.rsplit('/').next().unwrap_or(key), e))
     }
 
     fn request_bin(&self, key: &str, payload: Vec<u8>, timeout: Duration) -> Res<Vec<u8>> {
@@ -589,7 +675,13 @@ impl Proxy {
         };
         self.time = time;
         self.terminated = terminated;
+        self.last_status = status;
         Ok(status)
+    }
+
+    /// The status of the last step (OK before any).
+    pub fn last_status(&self) -> StepStatus {
+        self.last_status
     }
 
     pub fn time(&self) -> f64 {
@@ -605,47 +697,99 @@ impl Proxy {
         Ok(())
     }
 
+    /// fmi2Reset. A bridge that restarted since this proxy claimed its
+    /// instance (or that dropped the claim when the link was down) answers
+    /// that the claim is gone: the proxy then checks what it serves
+    /// (`describe`: the GUID), claims it again and resets, so that fmi2Reset
+    /// is the way back after any failure.
     pub fn reset(&mut self) -> Res<()> {
         self.cache = None;
-        self.request(&self.keys.reset(), None, self.timeout)?;
+        match self.request_raw(&self.keys.reset(), None, self.timeout) {
+            Ok(_) => {}
+            Err(ClientError::Remote {
+                kind: ErrorKind::NoClaim,
+                ..
+            }) => {
+                self.reclaim()?;
+                self.request(&self.keys.reset(), None, self.timeout)?;
+            }
+            Err(e) => return Err(client_error("reset", e)),
+        }
         self.time = 0.0;
         self.terminated = false;
+        self.last_status = StepStatus::Ok;
         self.experiment = Experiment::default();
         Ok(())
+    }
+
+    /// The served instance again after its claim was lost: the same FMU
+    /// (GUID), this bridge run's token, the claim. The states this proxy
+    /// owned were the old run's (a restarted bridge holds none of them).
+    fn reclaim(&mut self) -> Res<()> {
+        let deadline = Instant::now() + Duration::from_secs_f64(self.settings.connect_timeout_s);
+        let d = describe(&self.session, &self.keys, &self.guid, deadline).map_err(lost)?;
+        if d.run != self.run {
+            self.owned_states.clear();
+        }
+        self.run = d.run;
+        self.claim_key = None;
+        self.claim(deadline)
+    }
+
+    /// The bridge run this proxy last heard of.
+    pub fn run(&self) -> &str {
+        &self.run
     }
 
     /// fmi2GetFMUstate: the bridge saves the state and keeps it.
     pub fn save_state(&mut self) -> Res<StateHandle> {
         let b = self.request(&self.keys.state_save(), None, self.timeout)?;
         let r: StateRef = serde_json::from_slice(&b).map_err(|e| lost(format!("save: {e}")))?;
+        if let Some(run) = &r.run {
+            self.run = run.clone();
+        }
         self.owned_states.push(r.id);
+        // The bridge saves only an initialised instance; a proxy in its
+        // error state (a lost reply) saved what the bridge holds, a run.
+        let mode = match self.mode {
+            Mode::StepFailed | Mode::Terminated => self.mode,
+            _ => Mode::StepComplete,
+        };
         Ok(StateHandle {
             id: r.id,
+            run: run_bytes(&self.run),
             time: r.time.unwrap_or(self.time),
-            mode: self.mode,
+            mode,
             terminated: self.terminated,
+            last_status: self.last_status,
             owned: true,
         })
     }
 
+    fn state_ref(&self, id: u64, run: &[u8; 16]) -> Vec<u8> {
+        serde_json::to_vec(&StateRef {
+            id,
+            time: None,
+            run: Some(run_text(run)),
+        })
+        .expect("json")
+    }
+
     pub fn restore_state(&mut self, s: &StateHandle) -> Res<()> {
         self.cache = None;
-        let body = serde_json::to_vec(&StateRef {
-            id: s.id,
-            time: None,
-        })
-        .expect("json");
+        let body = self.state_ref(s.id, &s.run);
         let b = self.request(&self.keys.state_restore(), Some(body), self.timeout)?;
         let r: StateRef = serde_json::from_slice(&b).map_err(|e| lost(format!("restore: {e}")))?;
         self.time = r.time.unwrap_or(s.time);
         self.terminated = s.terminated;
+        self.last_status = s.last_status;
         Ok(())
     }
 
     /// fmi2FreeFMUstate of a handle that owns its bridge state.
     pub fn drop_state(&mut self, id: u64) -> Res<()> {
         self.owned_states.retain(|&x| x != id);
-        let body = serde_json::to_vec(&StateRef { id, time: None }).expect("json");
+        let body = self.state_ref(id, &run_bytes(&self.run));
         self.request(&self.keys.state_drop(), Some(body), self.timeout)?;
         Ok(())
     }
@@ -673,18 +817,59 @@ impl Proxy {
             if !ok {
                 break;
             }
-            let body = serde_json::to_vec(&StateRef { id, time: None }).expect("json");
+            let body = self.state_ref(id, &run_bytes(&self.run));
             ok = self.request(&self.keys.state_drop(), Some(body), t).is_ok();
         }
-        if ok {
-            let body = serde_json::to_vec(&DriverRef {
+        if let (true, Some(key)) = (ok, self.claim_key.take()) {
+            let body = serde_json::to_vec(&ReleaseRequest {
                 driver: self.driver.clone(),
+                key,
             })
             .expect("json");
-            let _ = raw_query(&self.session, &self.keys.release(), Some(body), t);
+            let _ = self.request_raw(&self.keys.release(), Some(body), t);
         }
         let _ = self.session.close().wait();
     }
+}
+
+/// The bridge's `describe`, tried until `deadline`, for an FMU with this
+/// GUID.
+fn describe(
+    session: &Session,
+    keys: &Keys,
+    guid: &str,
+    deadline: Instant,
+) -> Result<Description, String> {
+    let t0 = Instant::now();
+    let d = loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let attempt = left
+            .min(Duration::from_millis(500))
+            .max(Duration::from_millis(50));
+        match raw_query(session, &keys.describe(), None, attempt) {
+            Ok(b) => match serde_json::from_slice::<Description>(&b) {
+                Ok(d) => break d,
+                Err(e) => return Err(format!("{}: bad reply: {e}", keys.describe())),
+            },
+            Err(e) if Instant::now() >= deadline => {
+                return Err(format!(
+                    "no bridge answers {} within {:?}: {}",
+                    keys.describe(),
+                    t0.elapsed(),
+                    client_error("describe", e).msg
+                ));
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(50)),
+        }
+    };
+    if d.guid != guid {
+        return Err(format!(
+            "{} serves an FMU with GUID {}, this proxy was made for {guid}: make the proxy \
+             again (wheelbot proxy-fmu)",
+            keys.prefix, d.guid
+        ));
+    }
+    Ok(d)
 }
 
 #[cfg(test)]
@@ -709,9 +894,11 @@ mod tests {
     fn serialized_states_round_trip_and_refuse_anything_else() {
         let h = StateHandle {
             id: 42,
+            run: run_bytes("00112233445566778899aabbccddeeff"),
             time: 0.1 + 0.2,
             mode: Mode::StepFailed,
             terminated: true,
+            last_status: StepStatus::Discard,
             owned: true,
         };
         let b = h.serialize();
@@ -719,9 +906,20 @@ mod tests {
         let back = StateHandle::deserialize(&b).unwrap();
         // A deserialised handle never frees the bridge's state by itself.
         assert_eq!(back, StateHandle { owned: false, ..h });
+        assert_eq!(run_text(&back.run), "00112233445566778899aabbccddeeff");
         assert!(StateHandle::deserialize(&b[1..]).is_err());
-        let mut other = b.clone();
-        other[0] ^= 1;
-        assert!(StateHandle::deserialize(&other).is_err());
+        // Every flipped bit is noticed: the magic, the run, the id, the
+        // time, the flags and the checksum itself.
+        for i in 0..b.len() {
+            for bit in 0..8 {
+                let mut other = b.clone();
+                other[i] ^= 1 << bit;
+                assert!(
+                    StateHandle::deserialize(&other).is_err(),
+                    "byte {i} bit {bit}"
+                );
+            }
+        }
+        assert_eq!(run_bytes("not a token"), [0; 16]);
     }
 }
