@@ -516,33 +516,59 @@ def initialized(fmu, reference=1):
     assert L.fmi2ExitInitializationMode(fmu.c) == F.fmi2OK
 
 
+class Restartable:
+    """A bridge that the test kills and starts again on the same port; the
+    one running at the end is stopped, and the proxy freed, whatever
+    happens."""
+
+    def __init__(self, fmu_path, prefix, tmp_path, name):
+        self.fmu_path, self.prefix = fmu_path, prefix
+        self.bridge = Bridge(fmu_path, prefix)
+        self.proxy = self.bridge.pack(tmp_path / f"{name}.fmu")
+        self.fmu = None
+
+    def restart(self):
+        port = self.bridge.port
+        self.bridge.p.kill()
+        self.bridge.p.wait()
+        self.bridge = Bridge(self.fmu_path, self.prefix, port=port)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.fmu is not None:
+            self.fmu.free()
+        self.bridge.stop()
+
+
+def reset_once_reconnected(fmu):
+    """fmi2Reset until the proxy's session has found the restarted bridge."""
+    deadline = time.time() + 20
+    while fmu.lib.fmi2Reset(fmu.c) != F.fmi2OK:
+        assert time.time() < deadline, fmu.lib.errors()[-3:]
+        time.sleep(0.2)
+
+
 def test_serialized_states_carry_a_checksum_and_the_bridge_run(fmu_path, tmp_path):
-    b = Bridge(fmu_path, "wheelbot/pystates")
-    proxy = b.pack(tmp_path / "States.fmu")
-    fmu = Raw(proxy, "states")
-    initialized(fmu)
-    for k in range(10):
-        assert fmu.step(k * 1e-3, 1e-3) == F.fmi2OK
-    _, blob = raw_state(fmu)
-    # Any damaged byte is refused, the good bytes restore.
-    for i in (0, 8, 20, 30, len(blob) - 1):
-        bad = bytearray(blob)
-        bad[i] ^= 0x01
-        assert deserialize(fmu, bytes(bad))[0] == F.fmi2Error, i
-    assert any("damaged" in m[4] or "not a serialized state" in m[4] for m in fmu.lib.errors())
-    status, old = deserialize(fmu, blob)
-    assert status == F.fmi2OK
-    # The bridge restarts on the same endpoint: its states are gone, and
-    # ids start again at 1, so the old reference must not restore anything.
-    port = b.port
-    b.p.kill()
-    b.p.wait()
-    b = Bridge(fmu_path, "wheelbot/pystates", port=port)
-    try:
-        deadline = time.time() + 20
-        while fmu.lib.fmi2Reset(fmu.c) != F.fmi2OK:
-            assert time.time() < deadline, fmu.lib.errors()[-3:]
-            time.sleep(0.2)
+    with Restartable(fmu_path, "wheelbot/pystates", tmp_path, "States") as r:
+        fmu = r.fmu = Raw(r.proxy, "states")
+        initialized(fmu)
+        for k in range(10):
+            assert fmu.step(k * 1e-3, 1e-3) == F.fmi2OK
+        _, blob = raw_state(fmu)
+        # Any damaged byte is refused, the good bytes restore.
+        for i in (0, 8, 20, 30, len(blob) - 1):
+            bad = bytearray(blob)
+            bad[i] ^= 0x01
+            assert deserialize(fmu, bytes(bad))[0] == F.fmi2Error, i
+        assert any("damaged" in m[4] or "not a serialized state" in m[4] for m in fmu.lib.errors())
+        status, old = deserialize(fmu, blob)
+        assert status == F.fmi2OK
+        # The bridge restarts on the same endpoint: its states are gone, and
+        # ids start again at 1, so the old reference must not restore anything.
+        r.restart()
+        reset_once_reconnected(fmu)
         initialized(fmu)
         for k in range(20):
             assert fmu.step(k * 1e-3, 1e-3) == F.fmi2OK
@@ -553,32 +579,18 @@ def test_serialized_states_carry_a_checksum_and_the_bridge_run(fmu_path, tmp_pat
         assert "another run of the bridge" in fmu.lib.errors()[-1][4]
         # Still at t = 0.02: the refusals changed nothing.
         assert fmu.step(0.02, 1e-3) == F.fmi2OK
-    finally:
-        fmu.free()
-        b.stop()
 
 
 def test_fmi2Reset_after_a_bridge_restart_claims_again_and_the_run_starts_over(fmu_path, tmp_path):
-    b = Bridge(fmu_path, "wheelbot/pyrestart")
-    proxy = b.pack(tmp_path / "Restart.fmu")
-    fmu = Raw(proxy, "restart")
-    initialized(fmu)
-    assert fmu.step(0.0, 1e-3) == F.fmi2OK
-    port = b.port
-    b.p.kill()
-    b.p.wait()
-    b = Bridge(fmu_path, "wheelbot/pyrestart", port=port)
-    try:
-        assert fmu.step(1e-3, 1e-3) == F.fmi2Error
-        deadline = time.time() + 20
-        while fmu.lib.fmi2Reset(fmu.c) != F.fmi2OK:
-            assert time.time() < deadline, fmu.lib.errors()[-3:]
-            time.sleep(0.2)
+    with Restartable(fmu_path, "wheelbot/pyrestart", tmp_path, "Restart") as r:
+        fmu = r.fmu = Raw(r.proxy, "restart")
         initialized(fmu)
         assert fmu.step(0.0, 1e-3) == F.fmi2OK
-        with zenoh.open(client_config(f"tcp/127.0.0.1:{port}")) as z:
-            st = json.loads([r.ok for r in z.get("wheelbot/pyrestart/@/status", timeout=5.0)][0].payload.to_string())
+        r.restart()
+        assert fmu.step(1e-3, 1e-3) == F.fmi2Error
+        reset_once_reconnected(fmu)
+        initialized(fmu)
+        assert fmu.step(0.0, 1e-3) == F.fmi2OK
+        with zenoh.open(client_config(f"tcp/127.0.0.1:{r.bridge.port}")) as z:
+            st = json.loads([x.ok for x in z.get("wheelbot/pyrestart/@/status", timeout=5.0)][0].payload.to_string())
         assert st["driver"].startswith("proxy-") and st["steps"] == 1, st
-    finally:
-        fmu.free()
-        b.stop()
