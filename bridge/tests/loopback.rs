@@ -14,6 +14,7 @@ use zenoh::Wait;
 fn direct_run(
     h: f64,
     max_steps: usize,
+    contact_model: i32,
     input_at: impl Fn(f64) -> Option<f64>,
 ) -> Vec<(f64, Vec<f64>)> {
     let fmu = Fmu::open(fmu_path()).unwrap();
@@ -21,6 +22,8 @@ fn direct_run(
     let md = fmu.description().clone();
     let outs: Vec<_> = md.output_variables().cloned().collect();
     inst.set_integer_by_name("reference", if input_at(0.0).is_some() { 0 } else { 1 })
+        .unwrap();
+    inst.set_integer_by_name("contact_model", contact_model)
         .unwrap();
     inst.initialize(0.0, None).unwrap();
     let mut t = 0.0;
@@ -53,39 +56,54 @@ fn as_f64(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap()
 }
 
+/// In the paper's contact model (the run ends at the landing) and in the
+/// full one (8 s through slips, impacts and flights).
 #[test]
 fn vertical_jump_through_zenoh_equals_the_direct_run_bit_for_bit() {
-    let prefix = "wheelbot/test-bits";
-    let (bridge, port) = start(prefix, &[("reference", json!(1))], None);
-    let (_s, mut fmu) = remote(port, prefix);
-    let names = fmu.description().outputs.clone();
-    let h = 1e-3;
-    let direct = direct_run(h, 100_000, |_| None);
-    let mut n = 0;
-    loop {
-        let r = fmu.do_step(fmu.time(), h).unwrap();
-        let (t, vals) = &direct[n];
-        assert_eq!(r.time.to_bits(), t.to_bits(), "time at step {n}");
-        for (name, v) in names.iter().zip(vals) {
-            assert_eq!(
-                as_f64(&r.outputs[name]).to_bits(),
-                v.to_bits(),
-                "{name} at step {n}"
-            );
+    for (contact, steps) in [(0, 100_000), (1, 8_000)] {
+        let prefix = format!("wheelbot/test-bits-{contact}");
+        let (bridge, port) = start(
+            &prefix,
+            &[("reference", json!(1)), ("contact_model", json!(contact))],
+            None,
+        );
+        let (_s, mut fmu) = remote(port, &prefix);
+        let names = fmu.description().outputs.clone();
+        let h = 1e-3;
+        let direct = direct_run(h, steps, contact, |_| None);
+        let mut n = 0;
+        loop {
+            let r = fmu.do_step(fmu.time(), h).unwrap();
+            let (t, vals) = &direct[n];
+            assert_eq!(r.time.to_bits(), t.to_bits(), "time at step {n}");
+            for (name, v) in names.iter().zip(vals) {
+                assert_eq!(
+                    as_f64(&r.outputs[name]).to_bits(),
+                    v.to_bits(),
+                    "{name} at step {n}"
+                );
+            }
+            n += 1;
+            if r.terminated {
+                assert_eq!(r.status, StepStatus::Discard);
+                break;
+            }
+            if n == direct.len() {
+                break;
+            }
         }
-        n += 1;
-        if r.terminated {
-            assert_eq!(r.status, StepStatus::Discard);
-            break;
+        assert_eq!(n, direct.len());
+        if contact == 0 {
+            assert!(n > 5000, "the jump lands after about 5.39 s");
+            // A step after the end is an error, and the bridge keeps serving.
+            let e = fmu.do_step(fmu.time(), h).unwrap_err().to_string();
+            assert!(e.contains("terminated"), "{e}");
+            assert!(fmu.status().unwrap().terminated);
+        } else {
+            assert!(!fmu.status().unwrap().terminated, "the full model goes on");
         }
+        bridge.stop().unwrap();
     }
-    assert_eq!(n, direct.len());
-    assert!(n > 5000, "the jump lands after about 5.39 s");
-    // A step after the end is an error, and the bridge keeps serving.
-    let e = fmu.do_step(fmu.time(), h).unwrap_err().to_string();
-    assert!(e.contains("terminated"), "{e}");
-    assert!(fmu.status().unwrap().terminated);
-    bridge.stop().unwrap();
 }
 
 #[test]
@@ -95,7 +113,7 @@ fn inputs_with_the_step_drive_it_as_direct_inputs_do() {
     let (_s, mut fmu) = remote(port, prefix);
     let profile = |t: f64| Some(if t < 0.5 { -4.0 * t } else { 30.0 });
     let h = 2e-3;
-    let direct = direct_run(h, 400, profile);
+    let direct = direct_run(h, 400, 1, profile);
     let names = fmu.description().outputs.clone();
     let k_x = names.iter().position(|n| n == "x").unwrap();
     // The bridge's time is the running sum of the steps, as the direct

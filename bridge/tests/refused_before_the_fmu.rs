@@ -46,7 +46,10 @@ fn values_outside_min_and_max_are_refused_by_the_bridge_and_the_run_goes_on() {
     assert_eq!(e.kind, "refused");
     not_failed(&s, p);
     let e = refusal(&s, &set, br#"{"reference": 99}"#);
-    assert!(e.error.contains("[0, 2]"), "{e:?}");
+    assert!(
+        e.error.contains("`reference`") && e.error.contains("outside its range"),
+        "{e:?}"
+    );
     not_failed(&s, p);
     // The instance takes good values and steps.
     ok(&s, &set, br#"{"m_p": 0.2, "reference": 1}"#);

@@ -56,6 +56,7 @@ fn the_paper_s_law_on_the_host_with_the_driver_in_current_mode_jumps_as_simulate
             lift = Some(hil.time());
         }
     }
+    let late = hil.stats.start_lateness().max.as_secs_f64();
     drop(hil);
     let e = emu.finish();
     assert_eq!(e.mode, MODE_CURRENT);
@@ -79,9 +80,17 @@ fn the_paper_s_law_on_the_host_with_the_driver_in_current_mode_jumps_as_simulate
         .outputs
         .time;
     let lift = lift.expect("the HIL run lifts off");
-    eprintln!("torque mode: HIL lift-off {lift} after {steps} steps; simulation {sim_lift}");
+    // The bound: a few steps of the held torque; the driver's velocity
+    // estimate, whose PLL observer lags by 2 / bw, twice (the host's law
+    // acts on it, and the body model is driven by the estimated motion);
+    // and the worst lateness of a step (a late step holds its torque that
+    // much longer).
+    let bound = 0.01 + 2.0 * (2.0 / p.observer_bw) + late;
+    eprintln!(
+        "torque mode: HIL lift-off {lift} after {steps} steps; simulation {sim_lift}; bound {bound}"
+    );
     assert!(
-        (lift - sim_lift).abs() < 0.01,
-        "HIL lift-off {lift} vs simulation {sim_lift}"
+        (lift - sim_lift).abs() < bound,
+        "HIL lift-off {lift} vs simulation {sim_lift} (bound {bound} s)"
     );
 }
