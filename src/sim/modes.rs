@@ -122,7 +122,13 @@ impl Stepper {
                 let side = if sw == Switch::SlipForward { -1.0 } else { 1.0 };
                 p.mu * a.lambda_2 + side * a.lambda_1
             }
-            Switch::SlipEnd => mode.contact.sigma() * dynamics::contact_velocity(p, y),
+            // Shifted by the velocity that counts as zero: a slip that starts
+            // at v_c = 0 (at a time event) and turns back at once crosses
+            // this from above, where the unshifted function would start at
+            // zero and never be seen to cross.
+            Switch::SlipEnd => {
+                mode.contact.sigma() * dynamics::contact_velocity(p, y) + slip_zero(p, y)
+            }
             Switch::Painleve => {
                 dynamics::slip_denominator(p, y, mode.contact.sigma()) - PAINLEVE_MARGIN
             }
@@ -234,9 +240,7 @@ impl Stepper {
         let p = &self.cfg.params;
         let y = &self.cur.y;
         let v_c = dynamics::contact_velocity(p, y);
-        let scale = y[ix::X_D].abs() + p.r * y[ix::PHI_D].abs();
-        let tiny = 1e-9 + 1e-12 * scale;
-        (mode.contact.sigma() * v_c < -tiny).then_some(v_c > 0.0)
+        (mode.contact.sigma() * v_c < -slip_zero(p, y)).then_some(v_c > 0.0)
     }
 
     /// The slip direction agrees with the contact point's motion: it
@@ -247,9 +251,7 @@ impl Stepper {
         let y = &self.cur.y;
         let sigma = mode.contact.sigma();
         let v = sigma * dynamics::contact_velocity(p, y);
-        // A slip-end root is located to rounding, not to zero.
-        let scale = y[ix::X_D].abs() + p.r * y[ix::PHI_D].abs();
-        let tiny = 1e-9 + 1e-12 * scale;
+        let tiny = slip_zero(p, y);
         if v > tiny {
             return true;
         }
@@ -444,4 +446,12 @@ impl Stepper {
         self.stats.rhs_evals += 1;
         Ok(())
     }
+}
+
+/// The contact-point velocity that counts as zero (m/s): slip-end roots are
+/// located to rounding, not to zero, and a nanometre per second of sliding
+/// is below anything the model resolves.
+#[inline]
+fn slip_zero(p: &crate::physics::Params, y: &State) -> f64 {
+    1e-9 + 1e-12 * (y[ix::X_D].abs() + p.r * y[ix::PHI_D].abs())
 }

@@ -464,6 +464,11 @@ impl Stepper {
                 });
                 self.cur.t = self.t_comm;
                 self.cur.y = s.y1;
+                // The communication point is not where an event ended a
+                // step: no switch may be exempt from detection here (an
+                // inherited exemption let a slip's end go unseen when a new
+                // input turned the contact point back within one step).
+                self.cur.just = None;
             }
         }
         self.held = self.inputs;
