@@ -117,6 +117,8 @@ fn the_jump_through_the_proxy_is_the_local_fmus_bit_for_bit() {
     assert!(e.contains("driven by"), "{e}");
     for i in [&r, &l] {
         i.set_integer_by_name("reference", 1).unwrap();
+        // The paper's contact model: the run ends (Discard) at the landing.
+        i.set_integer_by_name("contact_model", 0).unwrap();
         i.initialize(0.0, None).unwrap();
     }
     assert_eq!(outputs(&r), outputs(&l));

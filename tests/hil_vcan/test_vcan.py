@@ -101,7 +101,8 @@ def test_hil_vertical_jump_at_200_hz_keeps_pace_and_jumps_as_simulated(emulator,
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     print("HIL at 200 Hz on vcan0 in UML:", json.dumps(s))
-    assert s["terminated"] and s["liftoff_time"] is not None
+    # The full contact model runs to --t-end (the paper's ended at the landing).
+    assert s["error"] is None and s["liftoff_time"] is not None
     if not clean:
         # The host said how late it was; the jump is not compared.
         assert s["loop"]["lateness"]["max_us"] > 2 * 5e3

@@ -66,7 +66,7 @@ def test_a_late_reply_is_matched_and_its_duplicate_dropped(emulator, tmp_path):
             break
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
-    assert s["terminated"] and s["stale_replies"] >= 1, s
+    assert s["error"] is None and s["stale_replies"] >= 1, s
     assert "fault at none" not in err, err
     fault_row("answers late once (40 ms stall)", f"re-requested; {s['stale_replies']} stale replies dropped; run completed", None)
 
@@ -263,7 +263,7 @@ def test_torque_mode_end_to_end(emulator, tmp_path):
                                  "--realtime", "--control", "torque", "--watchdog", "0.5", "--max-lateness", "0.015")
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
-    assert s["control"] == "torque" and s["terminated"], s
+    assert s["control"] == "torque" and s["error"] is None, s
     assert "state 0" in report
     msgs = list(can.CanutilsLogReader(str(tmp_path / "host.log")))
     iq_writes = [m for m in msgs if not m.is_remote_frame and (m.arbitration_id & 0xFFF) == 33]
