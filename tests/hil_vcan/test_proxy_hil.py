@@ -34,7 +34,8 @@ def test_fmpy_runs_the_jump_through_the_proxy_with_the_driver_in_the_loop(emulat
     port = free_port()
     bridge = subprocess.Popen(
         [str(BIN / "wheelbot"), "bridge", "--fmu", str(ROOT / "target" / "fmu" / "WheelPendulum.fmu"),
-         "--hil", "vcan0", "--set", "hil_watchdog=0.5", "--key", "wheelbot/robot",
+         # The paper's contact model: the run ends at the landing.
+         "--hil", "vcan0", "--set", "hil_watchdog=0.5", "--set", "contact_model=0", "--key", "wheelbot/robot",
          "--listen", f"tcp/127.0.0.1:{port}"],
         stderr=subprocess.PIPE, text=True,
     )
@@ -71,8 +72,8 @@ def test_fmpy_runs_the_jump_through_the_proxy_with_the_driver_in_the_loop(emulat
     # driver's motion drifted from the model's clock (lift-off 43 ms early,
     # 47 ms late, or none).
     sim = json.loads(subprocess.run(
-        [str(BIN / "wheelbot"), "simulate", "--reference", "vertical-jump", "--out", str(tmp_path / "sim.csv"),
-         "--summary-json", "-"], check=True, capture_output=True, text=True).stdout)
+        [str(BIN / "wheelbot"), "simulate", "--reference", "vertical-jump", "--set", "contact_model=0",
+         "--out", str(tmp_path / "sim.csv"), "--summary-json", "-"], check=True, capture_output=True, text=True).stdout)
     liftoff, landing = res["liftoff_time"][-1], res["landing_time"][-1]
     print(f"HIL through the proxy: lift-off {liftoff:.4f} s (simulated {sim['liftoff_time']:.4f} s), "
           f"landing {landing:.4f} s, {len(res)} samples, {wall:.2f} s of wall clock")

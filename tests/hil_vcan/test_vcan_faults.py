@@ -86,7 +86,9 @@ def test_an_absurd_velocity_is_a_fault(emulator, tmp_path):
 
 def test_a_short_reply_is_a_fault(emulator, tmp_path):
     run_fault(emulator, tmp_path, ["--short-reply-after", "1.0"],
-              ["malformed reply", "takes 4 bytes, got 3", "sent to IDLE"], "a reply one byte short")
+              # The first short reply may be of any endpoint the round reads
+              # (an F32 estimate, 4 bytes, or the U8 state, 1 byte).
+              ["malformed reply", "takes", "got", "sent to IDLE"], "a reply one byte short")
 
 
 def test_a_sensor_error_is_named(emulator, tmp_path):
