@@ -66,6 +66,8 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
         (&["--step", "0"][..], "--step 0 must be within"),
         (&["--step", "NaN"], "--step NaN must be within"),
         (&["--step", "1e-9"], "--step 1e-9 must be within"),
+        // Red team: a step the watchdog cannot outlast tripped it at once.
+        (&["--step", "0.1"], "longer than half the driver's watchdog"),
         (&["--t-end=-1"], "--t-end -1 must be within"),
         (&["--max-lateness", "0"], "--max-lateness 0 must be within"),
         (

@@ -158,6 +158,20 @@ fn check_args(a: &Args) -> Result<(), String> {
         ));
     }
     within("watchdog", a.watchdog, 0.0, 535.0)?;
+    // The driver hears from us once a step: a step as long as its watchdog
+    // (as the firmware counts it, rounded down to its ticks) trips it
+    // between two steps. Half of it leaves a step's lateness a margin.
+    let wd_counted = (a.watchdog * wheelbot_hil::driver::WATCHDOG_TICK_HZ).floor()
+        / wheelbot_hil::driver::WATCHDOG_TICK_HZ;
+    if wd_counted >= 2.0 / wheelbot_hil::driver::WATCHDOG_TICK_HZ && a.step > 0.5 * wd_counted {
+        return Err(format!(
+            "--step {} is longer than half the driver's watchdog timeout ({} s as the firmware \
+             counts {} s): the watchdog would trip between steps; raise --watchdog or shorten the step",
+            num(a.step),
+            num(wd_counted),
+            num(a.watchdog)
+        ));
+    }
     if let Some(m) = a.max_lateness {
         // Later than the watchdog, the watchdog trips first; below 0.1 ms
         // the wake-up of an ordinary kernel alone exceeds it.
