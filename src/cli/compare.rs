@@ -6,7 +6,7 @@
 
 use super::simulate::{apply_sets, ReferenceArg};
 use crate::control::{ControlMode, Profile, Reference};
-use crate::sim::{Config, EventKind, Phase, Stepper};
+use crate::sim::{Config, EventKind, Phase, StepError, Stepper};
 use clap::Args;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -136,12 +136,11 @@ pub fn compare(cfg: Config, hil: &[HilRow]) -> Result<Comparison, String> {
                 .advance(r.time - sim.time())
                 .map_err(|e| e.to_string())?;
             if !a.complete {
-                return Err(format!(
-                    "the simulation spent max_steps = {} integrator steps before t = {} s \
-                     (raise it with --set max_steps=…)",
-                    sim.config().max_steps,
-                    r.time
-                ));
+                return Err(StepError::Budget {
+                    t: sim.time(),
+                    max_steps: sim.config().max_steps,
+                }
+                .to_string());
             }
             if sim_lift.is_none() {
                 sim_lift = sim
