@@ -355,7 +355,14 @@ fn the_reference_switches_on_the_step_at_5_0_and_5_2_seconds() {
         ..paper_options()
     };
     let driver = Tinymovr::connect(Box::new(bus), opts, None).unwrap();
-    let mut hil = HilPlant::with_options(driver, vertical_jump(), lenient()).unwrap();
+    // What is checked is the set-point of each step, not its timing: the
+    // bound is just under this run's longer watchdog, so a stall of the
+    // shared machine does not end it.
+    let patient = HilOptions {
+        max_lateness: Some(Duration::from_millis(450)),
+        ..lenient()
+    };
+    let mut hil = HilPlant::with_options(driver, vertical_jump(), patient).unwrap();
     let h = 5e-3;
     let mut held = Vec::new();
     for i in 0..1045u32 {

@@ -5,7 +5,9 @@
 
 mod common;
 
-use common::{emulator, lenient, paper_options, serial, vertical_jump, TICK};
+use common::{
+    emulator, lenient, paced, paper_options, serial, stalled_or_panic, vertical_jump, TICK,
+};
 use std::time::{Duration, Instant};
 use wheelbot::cli::compare;
 use wheelbot::control::tinymovr_loop::TICKS_PER_RAD;
@@ -58,55 +60,69 @@ fn setpoint_gain_l1() -> f64 {
 #[test]
 fn hil_vertical_jump_at_1_khz_follows_the_driver_loop_simulation() {
     let _one_at_a_time = serial();
-    let (bus, emu) = emulator(Faults::default());
-    let driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
-    let mut hil = HilPlant::with_options(driver, driver_sim(), lenient()).unwrap();
-    let mut sim = Stepper::new(driver_sim()).unwrap();
     let h = 1e-3;
-    let mut hil_lift = None;
-    let (mut worst_psi_dot, mut max_psi_ddot, mut last_psi_dot) = (0.0f64, 0.0f64, 0.0);
-    // The run as `hil-run --csv` writes it, for `wheelbot compare`.
-    let mut csv = String::from("time,x,y,phi,psi,psi_dot,psi_dot_target,I_q,tau,lambda_2,phase\n");
-    while !hil.terminated() && hil.time() < 6.0 {
-        if let Err(e) = hil.advance(h) {
-            let t = hil.time();
-            let emu = emu.finish();
-            panic!(
-                "at t = {t}: {e}; emulator t = {}, trips {}, state {}",
-                emu.time, emu.watchdog_trips, emu.state
-            );
-        }
-        if !sim.terminated() {
-            sim.advance(h).unwrap();
-        }
-        let (a, b) = (hil.outputs(), sim.outputs());
-        csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{}\n",
-            a.time,
-            a.x,
-            a.y,
-            a.phi,
-            a.psi,
-            a.psi_dot,
-            a.psi_dot_target,
-            a.i_q,
-            a.tau,
-            a.lambda_2,
-            a.phase as i32
-        ));
-        if hil_lift.is_none() && a.jumps > 0 {
-            hil_lift = Some(a.time);
-        }
-        if a.time < 5.0 {
-            worst_psi_dot = worst_psi_dot.max((a.psi_dot - b.psi_dot).abs());
-            max_psi_ddot = max_psi_ddot.max((b.psi_dot - last_psi_dot).abs() / h);
-        }
-        last_psi_dot = b.psi_dot;
-    }
-    let stats = hil.stats.clone();
-    let hil_end = hil.time();
-    drop(hil);
-    let e = emu.finish();
+    let (hil_lift, worst_psi_dot, max_psi_ddot, csv, stats, hil_end, e) =
+        paced("HIL vertical jump", || {
+            let (bus, emu) = emulator(Faults::default());
+            let driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
+            let mut hil = HilPlant::with_options(driver, driver_sim(), lenient()).unwrap();
+            let mut sim = Stepper::new(driver_sim()).unwrap();
+            let mut hil_lift = None;
+            let (mut worst_psi_dot, mut max_psi_ddot, mut last_psi_dot) = (0.0f64, 0.0f64, 0.0);
+            // The run as `hil-run --csv` writes it, for `wheelbot compare`.
+            let mut csv =
+                String::from("time,x,y,phi,psi,psi_dot,psi_dot_target,I_q,tau,lambda_2,phase\n");
+            while !hil.terminated() && hil.time() < 6.0 {
+                if let Err(e) = hil.advance(h) {
+                    let t = hil.time();
+                    drop(hil);
+                    let emu = emu.finish();
+                    let context = format!(
+                        "at t = {t}: emulator t = {}, trips {}, state {}",
+                        emu.time, emu.watchdog_trips, emu.state
+                    );
+                    return Err(stalled_or_panic(e, &context));
+                }
+                if !sim.terminated() {
+                    sim.advance(h).unwrap();
+                }
+                let (a, b) = (hil.outputs(), sim.outputs());
+                csv.push_str(&format!(
+                    "{},{},{},{},{},{},{},{},{},{},{}\n",
+                    a.time,
+                    a.x,
+                    a.y,
+                    a.phi,
+                    a.psi,
+                    a.psi_dot,
+                    a.psi_dot_target,
+                    a.i_q,
+                    a.tau,
+                    a.lambda_2,
+                    a.phase as i32
+                ));
+                if hil_lift.is_none() && a.jumps > 0 {
+                    hil_lift = Some(a.time);
+                }
+                if a.time < 5.0 {
+                    worst_psi_dot = worst_psi_dot.max((a.psi_dot - b.psi_dot).abs());
+                    max_psi_ddot = max_psi_ddot.max((b.psi_dot - last_psi_dot).abs() / h);
+                }
+                last_psi_dot = b.psi_dot;
+            }
+            let stats = hil.stats.clone();
+            let hil_end = hil.time();
+            drop(hil);
+            Ok((
+                hil_lift,
+                worst_psi_dot,
+                max_psi_ddot,
+                csv,
+                stats,
+                hil_end,
+                emu.finish(),
+            ))
+        });
     let sim_lift = Stepper::new(driver_sim())
         .unwrap()
         .run_until(f64::INFINITY, h)

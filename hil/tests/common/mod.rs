@@ -179,6 +179,41 @@ pub fn lenient() -> wheelbot_hil::plant::HilOptions {
     }
 }
 
+/// A wall-clock run that ended because the loop fell behind its schedule
+/// (the driver was sent to IDLE, as it should be).
+#[derive(Debug)]
+pub struct Stalled(pub String);
+
+/// `Err(Stalled)` when `e` is the loop falling behind the wall clock; any
+/// other error is a failure of what the test checks and panics at once.
+pub fn stalled_or_panic(e: wheelbot::sim::PlantError, context: &str) -> Stalled {
+    let m = e.to_string();
+    if m.contains("fell behind the wall clock") {
+        Stalled(m)
+    } else {
+        panic!("{context}: {m}")
+    }
+}
+
+/// Runs a wall-clock test up to three times while it ends with `Stalled`.
+/// This shared machine (and CI's) now and then stalls a thread for over
+/// 100 ms; the loop then does what it must (IDLE, an error naming the
+/// lateness), which says nothing about the physics a long run checks. A
+/// loop that is slow for a reason of ours stalls every attempt and fails.
+pub fn paced<R>(what: &str, mut attempt: impl FnMut() -> Result<R, Stalled>) -> R {
+    const ATTEMPTS: u32 = 3;
+    for n in 1..=ATTEMPTS {
+        match attempt() {
+            Ok(r) => return r,
+            Err(Stalled(m)) if n < ATTEMPTS => {
+                eprintln!("{what}: attempt {n} stalled ({m}); running it again")
+            }
+            Err(Stalled(m)) => panic!("{what}: all {ATTEMPTS} attempts stalled; last: {m}"),
+        }
+    }
+    unreachable!()
+}
+
 /// The host's end of the wire, counting the requests it sends on `id`.
 pub struct CountingRequests<B: Bus> {
     pub inner: B,
