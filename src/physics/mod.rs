@@ -2,6 +2,7 @@
 //! Nothing here knows about FMI, Zenoh, CAN or files.
 
 pub mod dynamics;
+pub mod flight_arc;
 pub mod impact;
 pub mod params;
 

@@ -1,6 +1,7 @@
 //! Time stepping of the hybrid model for co-simulation.
 
 pub mod config;
+mod continuation;
 mod drive;
 pub mod events;
 mod modes;

@@ -16,6 +16,8 @@ use serde::{Deserialize, Serialize};
 /// must stay above this: at zero the rigid contact problem has no unique
 /// solution (Painlevé), and near it the normal force grows without bound.
 pub const PAINLEVE_MARGIN: f64 = 1e-6;
+/// Most switching functions a mode watches at once (contact 3, saturation 2).
+pub(super) const MAX_SWITCHES: usize = 5;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(super) struct Mode {
@@ -50,8 +52,8 @@ impl Stepper {
         self.cfg.contact == ContactModel::Full
     }
 
-    pub(super) fn switches(&self, mode: Mode) -> ([Switch; 5], usize) {
-        let mut out = [Switch::Liftoff; 5];
+    pub(super) fn switches(&self, mode: Mode) -> ([Switch; MAX_SWITCHES], usize) {
+        let mut out = [Switch::Liftoff; MAX_SWITCHES];
         let mut n = 0;
         let mut push = |s| {
             out[n] = s;
@@ -144,6 +146,48 @@ impl Stepper {
             Switch::SatLo => tmax + self.demand(seg, t, y),
             Switch::SatExit => mode.sat.margin(self.demand(seg, t, y), tmax),
         }
+    }
+
+    /// The switching functions `sws` at one point: each the value
+    /// [`Self::switch_value`] gives, but with the torque and the rolling
+    /// contact forces (what the lift-off and both slip onsets all need, and
+    /// the costly part) computed once for all of them. The event search
+    /// samples every function at the same points, so this is what it calls.
+    pub(super) fn switch_values(
+        &self,
+        sws: &[Switch],
+        mode: Mode,
+        seg: Segment,
+        t: f64,
+        y: &State,
+    ) -> [f64; MAX_SWITCHES] {
+        let p = &self.cfg.params;
+        let mut out = [0.0; MAX_SWITCHES];
+        let mut tau = None;
+        let mut rolling = None;
+        let mut rolling_at = |tau: &mut Option<f64>| {
+            *rolling.get_or_insert_with(|| {
+                let tau = *tau.get_or_insert_with(|| self.torque(mode, seg, t, y));
+                dynamics::rolling(p, y, tau)
+            })
+        };
+        for (v, &sw) in out.iter_mut().zip(sws) {
+            *v = match sw {
+                Switch::Liftoff if mode.contact == Contact::Rolling && self.full() => {
+                    rolling_at(&mut tau).lambda_2
+                }
+                Switch::SlipForward => {
+                    let a = rolling_at(&mut tau);
+                    p.mu * a.lambda_2 - a.lambda_1
+                }
+                Switch::SlipBackward => {
+                    let a = rolling_at(&mut tau);
+                    p.mu * a.lambda_2 + a.lambda_1
+                }
+                _ => self.switch_value(sw, mode, seg, t, y),
+            };
+        }
+        out
     }
 
     /// Re-derives the discrete mode at `cur` from the state and the current

@@ -16,13 +16,15 @@
 //! method's full order). All per-step state is fixed-size: no heap use.
 
 use super::config::{Config, ContactModel, InitialState, Inputs};
+use super::continuation::Continuation;
 use super::events::{Advance, Event, EventKind, Stats, StepError};
-use super::modes::{Mode, Switch};
+use super::modes::{Mode, Switch, MAX_SWITCHES};
 use super::outputs::{Counters, Outputs};
 use crate::control::tinymovr_loop::{LoopState, TICKS_PER_RAD};
 use crate::control::{ControlMode, Reference, Saturation, Segment};
 use crate::integrator::{dopri5, roots};
 use crate::physics::dynamics::{self, ix, N, N_PAPER};
+use crate::physics::flight_arc::{ArcTorque, FlightArc};
 use crate::physics::{Contact, ParamError, Params, State};
 use serde::{Deserialize, Serialize};
 
@@ -37,6 +39,23 @@ pub const PENETRATION_LIMIT: f64 = 1e-3;
 /// Number of interior samples of each step's dense output checked for a sign
 /// change of the switching functions (besides the step's ends).
 const SAMPLES: usize = 4;
+/// Most coarse samples of one exact flight arc: with [`ARC_SAMPLE_TURN`]
+/// this bounds an arc's length by the pendulum's turn.
+const MAX_ARC_SAMPLES: usize = 64;
+/// Largest turn of the pendulum (rad) between the coarse samples of an
+/// exact flight arc. The hoop centre's height is the ballistic centre of
+/// mass plus `k cos θ`, so its zero crossings (landings) and its
+/// velocity's (apexes) follow the pendulum's turn. Between two samples of
+/// one sign a function with `|g''| <= M` stays within `M δ² / 8` of their
+/// chord: where that cannot reach zero no crossing hides, elsewhere the
+/// interval is sampled finely (see [`ARC_FINE_TURN`]).
+const ARC_SAMPLE_TURN: f64 = 0.25;
+/// The fine sampling of an interval that may hide a crossing, and of every
+/// interval a function crosses upwards (where a pair of crossings may
+/// follow): 0.05 rad is what the integrator's samples spanned at the
+/// paper's jump speed (steps of about 1 ms at 200 rad/s, four samples
+/// each), so what it could see is seen.
+const ARC_FINE_TURN: f64 = 0.05;
 
 /// The integrator's point: time, state, mode and everything else that a
 /// rollback must restore.
@@ -71,7 +90,7 @@ pub(super) struct Point {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(super) struct LastStep {
     pub before: Point,
-    pub dense: dopri5::Dense<N>,
+    pub dense: Continuation,
 }
 
 /// The hybrid simulation of one robot.
@@ -310,7 +329,7 @@ impl Stepper {
             .last
             .as_ref()
             .expect("a step covers the communication point");
-        let y = last.dense.eval(self.t_comm);
+        let y = last.dense.eval(&self.cfg.params, self.t_comm);
         let b = &last.before;
         self.outputs_at(self.t_comm, &y, b.mode, b.counters)
     }
@@ -446,24 +465,34 @@ impl Stepper {
             if h > 0.0 {
                 let (seg, _) = self.segment(self.cur.t);
                 let mode = self.cur.mode;
-                let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
-                let s = dopri5::step(
-                    &sys,
-                    self.cur.t,
-                    &self.cur.y,
-                    &self.cur.f,
-                    h,
-                    self.cfg.rtol,
-                    self.cfg.rtol,
-                    self.n_err(),
-                );
-                self.stats.rhs_evals += 6;
+                let (y1, dense) = if self.flies_exactly(mode) {
+                    let torque = self.arc_torque(mode, seg, self.cur.t, &self.cur.y);
+                    let arc = FlightArc::new(self.cur.t, h, self.cur.y, torque);
+                    (
+                        arc.eval(&self.cfg.params, self.t_comm),
+                        Continuation::Flight(arc),
+                    )
+                } else {
+                    let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
+                    let s = dopri5::step(
+                        &sys,
+                        self.cur.t,
+                        &self.cur.y,
+                        &self.cur.f,
+                        h,
+                        self.cfg.rtol,
+                        self.cfg.rtol,
+                        self.n_err(),
+                    );
+                    self.stats.rhs_evals += 6;
+                    (s.y1, Continuation::Dopri(s.dense))
+                };
                 self.last = Some(LastStep {
                     before: self.cur,
-                    dense: s.dense,
+                    dense,
                 });
                 self.cur.t = self.t_comm;
-                self.cur.y = s.y1;
+                self.cur.y = y1;
                 // The communication point is not where an event ended a
                 // step: no switch may be exempt from detection here (an
                 // inherited exemption let a slip's end go unseen when a new
@@ -530,6 +559,27 @@ impl Stepper {
         dynamics::derivative(y, &a, tau)
     }
 
+    /// The full model's flight is solved in closed form
+    /// ([`crate::physics::flight_arc`]); the paper's model keeps the
+    /// integrator (its results are the reference ones, bit for bit).
+    #[inline]
+    fn flies_exactly(&self, mode: Mode) -> bool {
+        mode.contact == Contact::Flight && self.cfg.contact == ContactModel::Full
+    }
+
+    /// The torque over a flight step from `(t0, y0)`: the proportional law
+    /// while it is not saturated, otherwise the torque held (torque mode,
+    /// the driver's current over a period, a saturated law, a prescribed
+    /// `psi''`: none of these depends on the state in flight).
+    fn arc_torque(&self, mode: Mode, seg: Segment, t0: f64, y0: &State) -> ArcTorque {
+        let tau0 = self.torque(mode, seg, t0, y0);
+        if self.cfg.control == ControlMode::Proportional && mode.sat == Saturation::Free {
+            ArcTorque::proportional(&self.cfg.params, tau0, seg.b)
+        } else {
+            ArcTorque::held(tau0)
+        }
+    }
+
     fn psi_dot_target(&self, seg: Segment, t: f64) -> f64 {
         match self.cfg.control {
             ControlMode::Torque | ControlMode::Relative => 0.0,
@@ -589,50 +639,91 @@ impl Stepper {
         let to_bp = t_bp - t0;
         let hmax = to_bp.min(self.cfg.h_max);
         let hmin = 1e-14 * t0.abs().max(1.0);
-        let (step, h) = loop {
+        let p = self.cfg.params;
+        let exact = self.flies_exactly(mode);
+        let (h, y1, f1, cont, n_samples) = if exact {
             if self.attempts() >= budget_end {
                 return Ok(false);
             }
-            let mut h = self.cur.h.min(hmax);
-            // Reach a breakpoint instead of leaving a sliver before it.
-            if h < hmax && h > 0.9 * hmax {
-                h = hmax;
-            }
-            let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
-            let s = dopri5::step(&sys, t0, &self.cur.y, &self.cur.f, h, rtol, rtol, n_err);
-            self.stats.rhs_evals += 6;
-            // `err <= 1` is false for NaN; an accepted state must be finite.
-            if s.err <= 1.0 && finite(&s.y1) {
-                self.stats.accepted += 1;
-                self.cur.h = h * dopri5::next_factor(s.err, false);
-                break (s, h);
-            }
-            self.stats.rejected += 1;
-            // A non-finite state or error estimate says nothing about the
-            // right step size (the estimate may even look fine while a
-            // stage overflowed): shrink as hard as the controller ever does.
-            let fac = if s.err.is_finite() && finite(&s.y1) {
-                dopri5::next_factor(s.err, true)
+            // The arc is exact: the step is limited only by the breakpoint,
+            // h_max and the event sampling (MAX_ARC_SAMPLES samples of at
+            // most ARC_SAMPLE_TURN of the pendulum's turn each).
+            let torque = self.arc_torque(mode, seg, t0, &self.cur.y);
+            let probe = FlightArc::new(t0, hmax, self.cur.y, torque);
+            let turn = probe.theta_rate_bound(&p, hmax);
+            let longest = MAX_ARC_SAMPLES as f64 * ARC_SAMPLE_TURN;
+            let h = if turn * hmax > longest {
+                longest / turn
             } else {
-                0.2
+                hmax
             };
-            self.cur.h = h * fac;
-            // A NaN step size also stops here.
-            if self.cur.h.is_nan() || self.cur.h < hmin {
-                if s.err.is_finite() && finite(&s.y1) {
-                    return Err(StepError::StepSizeUnderflow(t0));
-                }
-                let (what, v) = if finite(&s.y1) {
-                    ("the derivative of", &s.f1)
-                } else {
-                    ("", &s.y1)
-                };
-                let name = dynamics::STATE_NAMES[first_non_finite(v)];
+            let t1 = if h == to_bp { t_bp } else { t0 + h };
+            let arc = FlightArc::new(t0, h, self.cur.y, torque);
+            let y1 = arc.eval(&p, t1);
+            if !finite(&y1) {
                 return Err(StepError::NonFinite {
-                    quantity: format!("{what} `{name}`").trim_start().to_string(),
+                    quantity: format!("`{}`", dynamics::STATE_NAMES[first_non_finite(&y1)]),
                     t: t0,
                 });
             }
+            let f1 = self.rhs(mode, seg, t1, &y1);
+            self.stats.accepted += 1;
+            self.stats.rhs_evals += 1;
+            let n = ((turn * h / ARC_SAMPLE_TURN).ceil() as usize).clamp(1, MAX_ARC_SAMPLES);
+            (h, y1, f1, Continuation::Flight(arc), n)
+        } else {
+            let (step, h) = loop {
+                if self.attempts() >= budget_end {
+                    return Ok(false);
+                }
+                let mut h = self.cur.h.min(hmax);
+                // Reach a breakpoint instead of leaving a sliver before it.
+                if h < hmax && h > 0.9 * hmax {
+                    h = hmax;
+                }
+                let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
+                let s = dopri5::step(&sys, t0, &self.cur.y, &self.cur.f, h, rtol, rtol, n_err);
+                self.stats.rhs_evals += 6;
+                // `err <= 1` is false for NaN; an accepted state must be finite.
+                if s.err <= 1.0 && finite(&s.y1) {
+                    self.stats.accepted += 1;
+                    self.cur.h = h * dopri5::next_factor(s.err, false);
+                    break (s, h);
+                }
+                self.stats.rejected += 1;
+                // A non-finite state or error estimate says nothing about the
+                // right step size (the estimate may even look fine while a
+                // stage overflowed): shrink as hard as the controller ever does.
+                let fac = if s.err.is_finite() && finite(&s.y1) {
+                    dopri5::next_factor(s.err, true)
+                } else {
+                    0.2
+                };
+                self.cur.h = h * fac;
+                // A NaN step size also stops here.
+                if self.cur.h.is_nan() || self.cur.h < hmin {
+                    if s.err.is_finite() && finite(&s.y1) {
+                        return Err(StepError::StepSizeUnderflow(t0));
+                    }
+                    let (what, v) = if finite(&s.y1) {
+                        ("the derivative of", &s.f1)
+                    } else {
+                        ("", &s.y1)
+                    };
+                    let name = dynamics::STATE_NAMES[first_non_finite(v)];
+                    return Err(StepError::NonFinite {
+                        quantity: format!("{what} `{name}`").trim_start().to_string(),
+                        t: t0,
+                    });
+                }
+            };
+            (
+                h,
+                step.y1,
+                step.f1,
+                Continuation::Dopri(step.dense),
+                SAMPLES,
+            )
         };
         let at_bp = h == to_bp;
         let t1 = if at_bp { t_bp } else { t0 + h };
@@ -640,86 +731,162 @@ impl Stepper {
         self.cur.just = None;
 
         // Event search: sign changes of each switching function between
-        // samples of the dense output; the earliest located root wins.
+        // samples of the step's continuation; the earliest located root wins.
         let (sws, nsw) = self.switches(mode);
-        let mut first: Option<(f64, Switch)> = None;
-        for &sw in &sws[..nsw] {
-            let g = |t: f64| {
-                let y = if t >= t1 { step.y1 } else { step.dense.eval(t) };
-                self.switch_value(sw, mode, seg, t, &y)
-            };
-            let mut ta = t0;
-            let mut ga = g(t0);
+        let sws = &sws[..nsw];
+        let sample_t = |k: usize| {
+            if k == n_samples {
+                t1
+            } else {
+                t0 + h * k as f64 / n_samples as f64
+            }
+        };
+        let state_at = |t: f64| if t >= t1 { y1 } else { cont.eval(&p, t) };
+        // Every function at the same samples, in time order, the contact
+        // forces solved once per sample for all of them (the search's main
+        // cost); on an exact arc a sample computes only what the flight's
+        // functions read, and an interval is sampled finely only where a
+        // crossing could hide. Past the earliest root found so far no
+        // later crossing can win, so the samples stop there.
+        let arc = match &cont {
+            Continuation::Flight(arc) => Some(arc.prepare(&p)),
+            Continuation::Dopri(_) => None,
+        };
+        let sample = |t: f64, last: bool| match &arc {
+            Some(arc) if !last => arc.sample(t).into_state(&before.y),
+            _ => state_at(t),
+        };
+        // Per function, a bound of its second derivative over the arc, and
+        // the fine sample spacing.
+        let (curvature, fine) = match &arc {
+            Some(a) => {
+                let mut c = [0.0; MAX_SWITCHES];
+                for (c, &sw) in c.iter_mut().zip(sws) {
+                    *c = match sw {
+                        Switch::Landing => a.height_curvature(h),
+                        Switch::Apex => a.rise_curvature(h),
+                        // The torque, or the demand, along an arc is
+                        // monotone: a + b e^{−λτ}, or linear when saturated.
+                        _ => 0.0,
+                    };
+                }
+                (c, ARC_FINE_TURN / a.theta_rate_bound(h).max(1e-300))
+            }
+            None => ([0.0; MAX_SWITCHES], f64::INFINITY),
+        };
+        let y_start = sample(t0, false);
+        let mut ga = self.switch_values(sws, mode, seg, t0, &y_start);
+        for (i, &sw) in sws.iter().enumerate() {
             // The event located at the end of the previous step must not be
             // found again at the start of this one.
             if before.just == Some(sw) {
-                ga = ga.min(0.0);
-            }
-            for k in 1..=SAMPLES {
-                let tk = if k == SAMPLES {
-                    t1
-                } else {
-                    t0 + h * k as f64 / SAMPLES as f64
-                };
-                if let Some((te, _)) = first {
-                    if ta >= te {
-                        break;
-                    }
-                }
-                let gk = g(tk);
-                if ga > 0.0 && gk <= 0.0 {
-                    let te = roots::find_crossing(g, ta, tk, EVENT_TOL);
-                    if first.is_none_or(|(t, _)| te < t) {
-                        first = Some((te, sw));
-                    }
-                    break;
-                }
-                ta = tk;
-                ga = gk;
+                ga[i] = ga[i].min(0.0);
             }
         }
-
-        if mode.contact == Contact::Flight {
-            // Deepest point in this step, from the same samples (the no-slip
-            // model's flight can start with the hoop centre accelerating down).
-            let t_cut = first.map_or(t1, |(te, _)| te);
-            for k in 1..=SAMPLES {
-                let tk = t0 + h * k as f64 / SAMPLES as f64;
-                if tk > t_cut {
-                    break;
+        let mut done = [false; MAX_SWITCHES];
+        let mut first: Option<(f64, Switch)> = None;
+        let mut ta = t0;
+        let mut deepest = self.cur.max_penetration;
+        let mut risen = self.cur.risen;
+        'coarse: for k in 1..=n_samples {
+            if first.is_some_and(|(te, _)| ta >= te) {
+                break;
+            }
+            let tk = sample_t(k);
+            let yk = sample(tk, k == n_samples);
+            let gk = self.switch_values(sws, mode, seg, tk, &yk);
+            // How finely the interval must be sampled (1: its ends suffice).
+            let mut m = 1usize;
+            if arc.is_some() {
+                let d = tk - ta;
+                for i in 0..nsw {
+                    let crosses_down = ga[i] > 0.0 && gk[i] <= 0.0;
+                    let upwards = ga[i] <= 0.0 && gk[i] > 0.0;
+                    let may_hide = !crosses_down
+                        && (upwards || curvature[i] * d * d / 8.0 >= ga[i].abs().min(gk[i].abs()));
+                    if !done[i] && may_hide {
+                        m = m.max(((d / fine).ceil() as usize).clamp(1, 16));
+                    }
                 }
-                let yk = if k == SAMPLES {
-                    step.y1[ix::Y]
+            }
+            for j in 1..=m {
+                let (tj, yj, gj) = if j == m {
+                    (tk, yk, gk)
                 } else {
-                    step.dense.eval(tk)[ix::Y]
+                    let tj = ta + (tk - ta) * j as f64 / m as f64;
+                    let yj = sample(tj, false);
+                    (tj, yj, self.switch_values(sws, mode, seg, tj, &yj))
                 };
-                self.cur.max_penetration = self.cur.max_penetration.max(-yk);
-                if yk > 0.0 {
-                    self.cur.risen = true;
+                for (i, &sw) in sws.iter().enumerate() {
+                    if done[i] {
+                        continue;
+                    }
+                    if ga[i] > 0.0 && gj[i] <= 0.0 {
+                        let g = |t: f64| self.switch_value(sw, mode, seg, t, &state_at(t));
+                        let te = roots::find_crossing(g, ta, tj, EVENT_TOL);
+                        if first.is_none_or(|(t, _)| te < t) {
+                            first = Some((te, sw));
+                        }
+                        done[i] = true;
+                    } else {
+                        ga[i] = gj[i];
+                    }
+                }
+                if mode.contact == Contact::Flight && first.is_none_or(|(te, _)| tj <= te) {
+                    // Deepest point in this step, from the same samples (the
+                    // no-slip model's flight can start with the hoop centre
+                    // accelerating down).
+                    deepest = deepest.max(-yj[ix::Y]);
+                    risen |= yj[ix::Y] > 0.0;
+                }
+                ta = tj;
+                if first.is_some_and(|(te, _)| ta >= te) {
+                    break 'coarse;
                 }
             }
         }
+        self.cur.max_penetration = deepest;
+        self.cur.risen = risen;
         match first {
             Some((te, sw)) if te < t1 => {
-                // Redo the step to the event so the state there is of full order.
-                let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
-                let s = dopri5::step(&sys, t0, &before.y, &before.f, te - t0, rtol, rtol, n_err);
-                self.stats.rhs_evals += 6;
+                // Redo the step to the event so the state there is of full
+                // order (an arc is exact: it is evaluated there).
+                let (y_e, cont_e) = match cont {
+                    Continuation::Flight(arc) => {
+                        let arc = FlightArc::new(t0, te - t0, before.y, arc.torque);
+                        (arc.eval(&p, te), Continuation::Flight(arc))
+                    }
+                    Continuation::Dopri(_) => {
+                        let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
+                        let s = dopri5::step(
+                            &sys,
+                            t0,
+                            &before.y,
+                            &before.f,
+                            te - t0,
+                            rtol,
+                            rtol,
+                            n_err,
+                        );
+                        self.stats.rhs_evals += 6;
+                        (s.y1, Continuation::Dopri(s.dense))
+                    }
+                };
                 self.last = Some(LastStep {
                     before,
-                    dense: s.dense,
+                    dense: cont_e,
                 });
                 self.cur.t = te;
-                self.cur.y = s.y1;
+                self.cur.y = y_e;
                 self.apply_switch(sw)?;
             }
             Some((_, sw)) => {
                 self.last = Some(LastStep {
                     before,
-                    dense: step.dense,
+                    dense: cont,
                 });
                 self.cur.t = t1;
-                self.cur.y = step.y1;
+                self.cur.y = y1;
                 self.apply_switch(sw)?;
                 if at_bp && !self.cur.ended {
                     self.settle_mode()?;
@@ -728,11 +895,11 @@ impl Stepper {
             None => {
                 self.last = Some(LastStep {
                     before,
-                    dense: step.dense,
+                    dense: cont,
                 });
                 self.cur.t = t1;
-                self.cur.y = step.y1;
-                self.cur.f = step.f1;
+                self.cur.y = y1;
+                self.cur.f = f1;
                 if at_bp {
                     self.settle_mode()?;
                 }
@@ -791,7 +958,7 @@ impl Stepper {
                     if point_ok(&l.before)
                         && l.dense.is_finite()
                         && l.before.t <= self.t_comm
-                        && l.dense.t0 == l.before.t
+                        && l.dense.t0() == l.before.t
                         && l.dense.t1() >= self.t_comm => {}
                 _ => return bad("no step covers the communication time"),
             }
