@@ -499,3 +499,56 @@ impl Stepper {
 fn slip_zero(p: &crate::physics::Params, y: &State) -> f64 {
     1e-9 + 1e-12 * (y[ix::X_D].abs() + p.r * y[ix::PHI_D].abs())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{Profile, Reference};
+    use crate::physics::flight_arc::{ArcTorque, FlightArc};
+    use crate::sim::{Config, EventKind};
+
+    /// The event search samples an exact flight arc for only the
+    /// components the flight's switching functions read: every one of them
+    /// gives on that partial state what it gives on the whole state.
+    #[test]
+    fn the_flight_s_switching_functions_read_only_the_sampled_components() {
+        let cfg = Config {
+            reference: Reference::Profile(Profile::VerticalJump),
+            ..Config::default()
+        };
+        let mut st = Stepper::new(cfg).unwrap();
+        let events = st.run_until(5.4, 1e-3).unwrap();
+        assert!(events.iter().any(|e| e.kind == EventKind::Liftoff));
+        let p = st.cfg.params;
+        let mut checked = 0;
+        for sat in [Saturation::Free, Saturation::Upper, Saturation::Lower] {
+            let mode = Mode {
+                contact: Contact::Flight,
+                sat,
+                iq: 0.0,
+            };
+            let (seg, _) = st.segment(st.cur.t);
+            let y0 = st.cur.y;
+            let arc = FlightArc::new(st.cur.t, 0.05, y0, ArcTorque::proportional(&p, 0.2, seg.b));
+            let fast = arc.prepare(&p);
+            for k in 0..10 {
+                let t = st.cur.t + 0.005 * k as f64;
+                let whole = arc.eval(&p, t);
+                // A base state unlike the sampled one in every other component.
+                let base = whole.map(|x| -3.0 * x + 1.0);
+                let partial = fast.sample(t).into_state(&base);
+                let (sws, n) = st.switches(mode);
+                for &sw in &sws[..n] {
+                    for risen in [false, true] {
+                        st.cur.risen = risen;
+                        let a = st.switch_value(sw, mode, seg, t, &whole);
+                        let b = st.switch_value(sw, mode, seg, t, &partial);
+                        assert_eq!(a, b, "{sw:?} {sat:?} at {t}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 50);
+    }
+}
