@@ -7,6 +7,9 @@ use crate::physics::flight_arc::FlightArc;
 use crate::physics::Params;
 use serde::{Deserialize, Serialize};
 
+// Not boxed: a step must not allocate (`tests/no_allocation.rs`), and the
+// stepper holds one of these.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(super) enum Continuation {
     Dopri(Dense<N>),
