@@ -45,16 +45,15 @@ const MAX_ARC_SAMPLES: usize = 64;
 /// Largest turn of the pendulum (rad) between the coarse samples of an
 /// exact flight arc. The hoop centre's height is the ballistic centre of
 /// mass plus `k cos θ`, so its zero crossings (landings) and its
-/// velocity's (apexes) follow the pendulum's turn. Between two samples of
-/// one sign a function with `|g''| <= M` stays within `M δ² / 8` of their
-/// chord: where that cannot reach zero no crossing hides, elsewhere the
-/// interval is sampled finely (see [`ARC_FINE_TURN`]).
+/// velocity's (apexes) follow the pendulum's turn. A bound of each
+/// function's second derivative on the arc tells where two samples
+/// suffice (the function is monotone between them, or cannot reach zero);
+/// elsewhere the interval is sampled finely (see [`ARC_FINE_TURN`]).
 const ARC_SAMPLE_TURN: f64 = 0.25;
-/// The fine sampling of an interval that may hide a crossing, and of every
-/// interval a function crosses upwards (where a pair of crossings may
-/// follow): 0.05 rad is what the integrator's samples spanned at the
-/// paper's jump speed (steps of about 1 ms at 200 rad/s, four samples
-/// each), so what it could see is seen.
+/// The fine sampling of an interval that may hold more than its ends
+/// show: 0.05 rad is what the integrator's samples spanned at the paper's
+/// jump speed (steps of about 1 ms at 200 rad/s, four samples each), so
+/// what it could see is seen.
 const ARC_FINE_TURN: f64 = 0.05;
 
 /// The integrator's point: time, state, mode and everything else that a
@@ -796,24 +795,30 @@ impl Stepper {
             let yk = sample(tk, k == n_samples);
             let gk = self.switch_values(sws, mode, seg, tk, &yk);
             // How finely the interval must be sampled (1: its ends suffice).
+            // With |g''| <= M on an interval of length d and chord slope s,
+            // |g' − s| <= M d: if |s| > M d the function is monotone there
+            // (one crossing at most, seen at the ends); otherwise, if both
+            // ends have one sign and the chord's smaller end exceeds
+            // M d² / 8, it cannot reach zero. Anything else is sampled finely.
             let mut m = 1usize;
             if arc.is_some() {
                 let d = tk - ta;
                 for i in 0..nsw {
-                    let crosses_down = ga[i] > 0.0 && gk[i] <= 0.0;
-                    let upwards = ga[i] <= 0.0 && gk[i] > 0.0;
-                    let may_hide = !crosses_down
-                        && (upwards || curvature[i] * d * d / 8.0 >= ga[i].abs().min(gk[i].abs()));
-                    if !done[i] && may_hide {
+                    let (a, b, bend) = (ga[i], gk[i], curvature[i] * d * d);
+                    let monotone = (a - b).abs() > bend;
+                    let one_sign = (a > 0.0) == (b > 0.0);
+                    let clear = one_sign && a.abs().min(b.abs()) > bend / 8.0;
+                    if !done[i] && !monotone && !clear {
                         m = m.max(((d / fine).ceil() as usize).clamp(1, 16));
                     }
                 }
             }
+            let t_start = ta;
             for j in 1..=m {
                 let (tj, yj, gj) = if j == m {
                     (tk, yk, gk)
                 } else {
-                    let tj = ta + (tk - ta) * j as f64 / m as f64;
+                    let tj = t_start + (tk - t_start) * j as f64 / m as f64;
                     let yj = sample(tj, false);
                     (tj, yj, self.switch_values(sws, mode, seg, tj, &yj))
                 };
