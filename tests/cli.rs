@@ -204,6 +204,71 @@ fn bad_values_and_files_get_clear_errors() {
     }
 }
 
+/// Runs `wheelbot` with a deadline: a regression that hangs fails the
+/// test (the child is killed) instead of hanging the suite.
+fn wheelbot_within(args: &[&str], secs: u64) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed().as_secs() > secs {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("wheelbot {args:?} did not return within {secs} s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Red team: a reference file that is a FIFO blocked forever, /dev/zero
+/// read forever; a table whose slope overflows and one with a second
+/// header line were accepted. Each is refused at once, naming the file
+/// (and the line at fault), and nothing is written.
+#[test]
+fn unreadable_and_overflowing_reference_files_are_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never.csv");
+    let fifo = dir.path().join("fifo.csv");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let steep = dir.path().join("steep.csv");
+    std::fs::write(&steep, "time,psi_dot_ref\n0,-100\n5e-324,100\n").unwrap();
+    let headers = dir.path().join("headers.csv");
+    std::fs::write(&headers, "time,psi_dot_ref\nt,v\n0,0\n1,1\n").unwrap();
+    for (file, needle) in [
+        (fifo.to_str().unwrap(), "not a regular file"),
+        ("/dev/zero", "not a regular file"),
+        (steep.to_str().unwrap(), "line 3"),
+        (headers.to_str().unwrap(), "line 2"),
+    ] {
+        let o = wheelbot_within(
+            &[
+                "simulate",
+                "--reference-file",
+                file,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            60,
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{file}: {err}");
+        assert!(
+            err.contains(file) && err.contains(needle),
+            "{file}: `{err}` lacks `{needle}`"
+        );
+        assert!(!out.exists(), "{file}: wrote output");
+    }
+}
+
 #[test]
 fn compare_sets_a_run_against_the_driver_loop_simulation() {
     let dir = tempfile::tempdir().unwrap();

@@ -585,8 +585,9 @@ impl Model {
             return Err("reference = 3 needs a table: set `reference_file`".into());
         }
         let f = &self.reference_file;
-        let text = std::fs::read_to_string(f).map_err(|e| format!("reference_file {f}: {e}"))?;
-        Table::parse_csv(&text).map_err(|e| format!("reference_file {f}: {e}"))
+        // Only a regular file of bounded size: a FIFO or a device must not
+        // hang or exhaust the host inside fmi2ExitInitializationMode.
+        Table::read_file(std::path::Path::new(f)).map_err(|e| format!("reference_file {f}: {e}"))
     }
 
     /// fmi2DoStep from `ccp` over `h`, holding the inputs. Events inside the
@@ -974,6 +975,53 @@ mod tests {
             Reference::Table(table)
         );
         m.check_invariants().unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Red team: `reference_file` naming a FIFO blocked
+    /// fmi2ExitInitializationMode forever, /dev/zero read forever. Both are
+    /// errors naming the file, at once, and the instance can be corrected.
+    #[test]
+    fn reference_file_that_is_not_a_regular_file_is_an_error_not_a_hang() {
+        let dir = std::env::temp_dir().join(format!("wp-fifo-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let fifo = dir.join("fifo.csv");
+        let _ = std::fs::remove_file(&fifo);
+        assert!(std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success());
+        let good = dir.join("good.csv");
+        std::fs::write(&good, "time,psi_dot_ref\n0,0\n1,-10\n").unwrap();
+        let rf = vr("reference_file");
+        // On a thread, so that a regression fails the test instead of
+        // hanging it.
+        let (tx, rx) = std::sync::mpsc::channel();
+        let (f, g) = (fifo.display().to_string(), good.display().to_string());
+        std::thread::spawn(move || {
+            let mut m = Model::new();
+            m.set_integers(&[vr("reference")], &[3]).unwrap();
+            m.enter_initialization_mode();
+            let mut errs = Vec::new();
+            for p in [f.as_str(), "/dev/zero"] {
+                m.set_strings(&[rf], &[p.to_string()]).unwrap();
+                errs.push(m.exit_initialization_mode().unwrap_err());
+            }
+            m.set_strings(&[rf], &[g]).unwrap();
+            let fixed = m.exit_initialization_mode().map(|_| m.mode);
+            let _ = tx.send((errs, fixed));
+        });
+        let (errs, fixed) = rx
+            .recv_timeout(std::time::Duration::from_secs(30))
+            .expect("fmi2ExitInitializationMode returns");
+        for (e, p) in errs
+            .iter()
+            .zip([fifo.display().to_string(), "/dev/zero".into()])
+        {
+            assert!(e.contains(&p) && e.contains("not a regular file"), "{e}");
+        }
+        assert_eq!(fixed, Ok(Mode::StepComplete));
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -5,6 +5,7 @@
 
 use super::simulate::{apply_sets, jumps_path};
 use super::{plot, run};
+use crate::control::reference::PSI_DOT_REF_MAX;
 use crate::control::{ControlMode, Profile, Reference};
 use crate::design::family::{table_csv, DEFAULT_PSI_DOT_MAX, PAPER_VERTICAL};
 use crate::design::{evaluate, minimize, Family, Objective, Parametrisation, SearchOptions};
@@ -211,10 +212,11 @@ pub fn problem_from(args: &OptimizeArgs) -> Result<Problem, String> {
         }
     };
     // The upper end keeps the family's products finite (1e308 made NaN
-    // knots); no motor turns a pendulum at 1e5 rad/s.
-    if !(args.psi_dot_max.is_finite() && args.psi_dot_max > 0.0 && args.psi_dot_max <= 1e5) {
+    // knots) and the tables within the range a reference table may hold.
+    let top = PSI_DOT_REF_MAX;
+    if !(args.psi_dot_max.is_finite() && args.psi_dot_max > 0.0 && args.psi_dot_max <= top) {
         return Err(format!(
-            "--psi-dot-max: must be in (0, 1e5] rad/s, got {:e}",
+            "--psi-dot-max: must be in (0, {top:e}] rad/s, got {:e}",
             args.psi_dot_max
         ));
     }

@@ -147,9 +147,7 @@ pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
 pub fn config_from(args: &SimulateArgs) -> Result<Config, String> {
     let reference = match &args.reference_file {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("--reference-file {}: {e}", path.display()))?;
-            let table = Table::parse_csv(&text)
+            let table = Table::read_file(path)
                 .map_err(|e| format!("--reference-file {}: {e}", path.display()))?;
             Reference::Table(table)
         }

@@ -100,7 +100,64 @@ impl fmt::Display for TableError {
 
 impl std::error::Error for TableError {}
 
+/// The largest |value| a table may hold (rad/s): the optimiser's
+/// `--psi-dot-max` ceiling. No motor turns a pendulum that fast; beyond it
+/// a reference only saturates the controller, and far beyond it (1e10) the
+/// dynamics become too stiff to integrate, so such a value is a typo.
+pub const PSI_DOT_REF_MAX: f64 = 1e5;
+
+/// The largest reference file read (bytes), 8 MiB: some 300 000 rows,
+/// minutes of a 1 kHz measured reference. The bound keeps `/dev/zero` or a
+/// huge file from filling memory (the table also travels in FMU states).
+pub const MAX_TABLE_BYTES: u64 = 8 << 20;
+
+fn io_error(reason: String) -> TableError {
+    TableError { line: 0, reason }
+}
+
 impl Table {
+    /// Reads and parses a table file (the error does not name the path: the
+    /// caller does). Only a regular file of at most [`MAX_TABLE_BYTES`] is
+    /// read: it is opened non-blocking and checked on the open descriptor,
+    /// so a FIFO (whose open would wait for a writer) or a device is
+    /// refused at once, and no check-then-open race lets one through.
+    pub fn read_file(path: &std::path::Path) -> Result<Table, TableError> {
+        use std::io::Read;
+        let mut open = std::fs::OpenOptions::new();
+        open.read(true);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::OpenOptionsExt;
+            open.custom_flags(libc::O_NONBLOCK);
+        }
+        let f = open.open(path).map_err(|e| io_error(e.to_string()))?;
+        let md = f.metadata().map_err(|e| io_error(e.to_string()))?;
+        if !md.is_file() {
+            return Err(io_error(
+                "not a regular file (a FIFO, a device or a directory): a reference table is read from a file".into(),
+            ));
+        }
+        let too_big = || {
+            io_error(format!(
+                "larger than {MAX_TABLE_BYTES} bytes, the most a reference table may have"
+            ))
+        };
+        if md.len() > MAX_TABLE_BYTES {
+            return Err(too_big());
+        }
+        // A file may grow while read (or report a wrong size, like /proc):
+        // never read more than one byte past the bound.
+        let mut buf = Vec::new();
+        f.take(MAX_TABLE_BYTES + 1)
+            .read_to_end(&mut buf)
+            .map_err(|e| io_error(e.to_string()))?;
+        if buf.len() as u64 > MAX_TABLE_BYTES {
+            return Err(too_big());
+        }
+        let text = String::from_utf8(buf).map_err(|_| io_error("not UTF-8 text".into()))?;
+        Table::parse_csv(&text)
+    }
+
     /// Builds a table from rows; times must be finite and non-decreasing, with
     /// at most two rows at one time.
     pub fn new(rows: Vec<(f64, f64)>) -> Result<Table, TableError> {
@@ -135,29 +192,55 @@ impl Table {
                     reason: format!("time {t} appears more than twice"),
                 });
             }
+            if v.abs() > PSI_DOT_REF_MAX {
+                return Err(TableError {
+                    line: line(i),
+                    reason: format!(
+                        "psi_dot_ref {v} is outside the table's range of ±{PSI_DOT_REF_MAX:e} rad/s"
+                    ),
+                });
+            }
+            // The piece from the previous row, as `segment` computes it: its
+            // slope and its values at both ends must be finite (rows close
+            // in time with values far apart overflow the slope).
+            if i > 0 && t > rows[i - 1].0 {
+                let (t0, v0) = rows[i - 1];
+                let b = (v - v0) / (t - t0);
+                let a = v0 - b * t0;
+                if !(b.is_finite() && (a + b * t0).is_finite() && (a + b * t).is_finite()) {
+                    return Err(TableError {
+                        line: line(i),
+                        reason: format!(
+                            "the slope from the previous row ({t0}, {v0}) to ({t}, {v}) overflows: \
+                             rows too close in time for their values (use one time twice for a step)"
+                        ),
+                    });
+                }
+            }
         }
         Ok(())
     }
 
-    /// Parses CSV text: two numeric columns `time,psi_dot_ref`; an optional
-    /// non-numeric header line; blank lines and lines starting with `#` are
-    /// skipped.
+    /// Parses CSV text: two numeric columns `time,psi_dot_ref`; blank lines
+    /// and lines starting with `#` are skipped; the first other line may be
+    /// a header (two columns, not both numbers). Any other line that is not
+    /// two numbers is an error naming it.
     pub fn parse_csv(text: &str) -> Result<Table, TableError> {
         let mut rows = Vec::new();
         let mut lines = Vec::new();
-        let mut seen_data = false;
+        let mut first = true;
         for (i, raw) in text.lines().enumerate() {
             let l = raw.trim();
             if l.is_empty() || l.starts_with('#') {
                 continue;
             }
+            let may_be_header = std::mem::replace(&mut first, false);
             let cols: Vec<&str> = l.split(',').map(str::trim).collect();
             let nums: Result<Vec<f64>, _> = cols.iter().map(|c| c.parse::<f64>()).collect();
             match nums {
                 Ok(v) if v.len() == 2 => {
                     rows.push((v[0], v[1]));
                     lines.push(i + 1);
-                    seen_data = true;
                 }
                 Ok(v) => {
                     return Err(TableError {
@@ -168,11 +251,13 @@ impl Table {
                         ),
                     })
                 }
-                Err(_) if !seen_data && rows.is_empty() && cols.len() == 2 => {} // header
+                Err(_) if may_be_header && cols.len() == 2 => {}
                 Err(_) => {
                     return Err(TableError {
                         line: i + 1,
-                        reason: format!("not two numbers: `{l}`"),
+                        reason: format!(
+                            "not two numbers: `{l}` (only the first line may be a header)"
+                        ),
                     })
                 }
             }
@@ -244,5 +329,97 @@ mod tests {
             4
         );
         assert!(Table::parse_csv("t,v\n").is_err());
+    }
+
+    /// Red team: finite values whose slope overflows (±1e308 rows 1e-300 s
+    /// apart) were accepted at read, and the run failed later. Refused at
+    /// read with the line at fault: slopes must be finite and values within
+    /// the table's range.
+    #[test]
+    fn overflowing_slopes_and_values_are_refused_at_read() {
+        // The red team's table: its first row is already out of range.
+        let e = Table::parse_csv("time,psi_dot_ref\n0,-1e308\n1e-300,1e308\n").unwrap_err();
+        assert_eq!(e.line, 2, "{e}");
+        let e = Table::parse_csv("0,0\n1,1e300\n").unwrap_err();
+        assert_eq!(e.line, 2, "{e}");
+        let e = Table::parse_csv("0,0\n1,0\n2,-1e300\n").unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        // Within the range, with a slope that stays finite: accepted, and
+        // so is a step (a repeated time), whatever its height.
+        let m = PSI_DOT_REF_MAX;
+        Table::parse_csv(&format!("0,{}\n1e-300,{m}\n1e-300,-{m}\n", -m)).unwrap();
+        // Smallest spacing, largest rise: the slope is still finite.
+        let tiny = f64::from_bits(1); // the smallest positive f64
+        let e = Table::parse_csv(&format!("0,{}\n{tiny:e},{m}\n", -m)).unwrap_err();
+        assert_eq!(e.line, 2, "{e}");
+        // The same checks guard a table built from rows (a restored state).
+        assert!(Table::new(vec![(0.0, -1e308), (1e-300, 1e308)]).is_err());
+    }
+
+    /// Red team: several header lines were accepted, and a bad line before
+    /// the data was taken for a header and reported as "no rows".
+    #[test]
+    fn one_optional_header_and_every_other_text_line_is_named() {
+        let e = Table::parse_csv("time,psi_dot_ref\nx,y\n0,0\n1,1\n").unwrap_err();
+        assert_eq!(e.line, 2, "{e}");
+        let e = Table::parse_csv("t,v\nbad,line\n").unwrap_err();
+        assert_eq!(e.line, 2, "{e}");
+        assert!(!e.reason.contains("no rows"), "{e}");
+        // Comments and blank lines before the header do not count.
+        Table::parse_csv("# made by hand\n\ntime,psi_dot_ref\n0,0\n1,1\n").unwrap();
+        let e = Table::parse_csv("0,0\n1,1\ntime,psi_dot_ref\n").unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        // Only a header: no rows, said as such.
+        assert!(Table::parse_csv("time,psi_dot_ref\n")
+            .unwrap_err()
+            .reason
+            .contains("no rows"));
+    }
+
+    /// Red team: a FIFO as the reference file blocked forever, /dev/zero
+    /// read forever. Only regular files up to [`MAX_TABLE_BYTES`] are read.
+    #[test]
+    fn only_regular_files_of_bounded_size_are_read() {
+        let dir = std::env::temp_dir().join(format!("wb-ref-read-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let fifo = dir.join("fifo.csv");
+        let _ = std::fs::remove_file(&fifo);
+        let ok = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(ok.success());
+        // On a thread, so that a regression hangs the thread, not the test.
+        let (tx, rx) = std::sync::mpsc::channel();
+        for p in [fifo.clone(), "/dev/zero".into(), dir.clone()] {
+            let tx = tx.clone();
+            std::thread::spawn(move || {
+                let r = Table::read_file(&p);
+                let _ = tx.send((p, r));
+            });
+        }
+        for _ in 0..3 {
+            let (p, r) = rx
+                .recv_timeout(std::time::Duration::from_secs(20))
+                .expect("read_file returns");
+            let e = r.unwrap_err();
+            assert!(
+                e.reason.contains("not a regular file"),
+                "{}: {e}",
+                p.display()
+            );
+        }
+        let big = dir.join("big.csv");
+        let f = std::fs::File::create(&big).unwrap();
+        f.set_len(MAX_TABLE_BYTES + 1).unwrap(); // sparse: no disk used
+        let e = Table::read_file(&big).unwrap_err();
+        assert!(e.reason.contains("larger than"), "{e}");
+        let good = dir.join("good.csv");
+        std::fs::write(&good, "time,psi_dot_ref\n0,0\n1,5\n").unwrap();
+        assert_eq!(
+            Table::read_file(&good).unwrap().rows(),
+            &[(0.0, 0.0), (1.0, 5.0)]
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
