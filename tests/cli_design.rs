@@ -27,11 +27,21 @@ fn rows(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(p).unwrap();
     let mut l = text.lines();
     let h = l.next().unwrap().split(',').map(String::from).collect();
-    (
-        h,
-        l.map(|r| r.split(',').map(String::from).collect())
-            .collect(),
-    )
+    (h, l.map(cells).collect())
+}
+
+/// The cells of a CSV line; a quoted cell (an error message) may hold commas.
+fn cells(line: &str) -> Vec<String> {
+    let (mut out, mut cur, mut quoted) = (Vec::new(), String::new(), false);
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut cur)),
+            _ => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
 }
 
 /// The sweep's figures, recomputed here from a `simulate` summary JSON.
@@ -273,4 +283,136 @@ fn a_many_knot_search_runs_to_its_end() {
         dir.path().to_str().unwrap(),
     ]);
     assert!(dir.path().join("summary.json").exists());
+}
+
+/// Runs `wheelbot` without requiring success.
+fn wheelbot_any(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Asserts that `args` exit 2 before writing `out`, with a message that
+/// contains every one of `needles`.
+fn refused(args: &[&str], out: &Path, needles: &[&str]) {
+    let o = wheelbot_any(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{err}` lacks `{n}`");
+    }
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert!(!out.exists(), "{args:?} wrote {}", out.display());
+}
+
+/// Red team: `--vary mu=... --vary mu=...` was accepted (the second
+/// silently won); so was a `--set` of a varied parameter.
+#[test]
+fn a_parameter_varied_twice_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    let o = out.to_str().unwrap();
+    refused(
+        &[
+            "sweep",
+            "--vary",
+            "mu=0.2:0.4:2",
+            "--vary",
+            "mu=0.5:0.6:2",
+            "--out",
+            o,
+        ],
+        &out,
+        &["--vary", "mu", "more than once"],
+    );
+    refused(
+        &[
+            "sweep",
+            "--vary",
+            "mu=0.2:0.4:2",
+            "--set",
+            "mu=0.5",
+            "--out",
+            o,
+        ],
+        &out,
+        &["--set mu", "--vary"],
+    );
+}
+
+/// Red team: an LHS over an Integer parameter aborted the sweep, an
+/// out-of-range grid aborted it, with messages about `--set`; a
+/// non-integer grid value of an Integer parameter became an error row.
+/// Anything the arguments decide is refused before any run (exit 2, the
+/// argument named); a Latin hypercube never samples an Integer parameter.
+#[test]
+fn sweep_arguments_that_cannot_apply_are_refused_before_any_run() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    let o = out.to_str().unwrap();
+    let cases: [(&[&str], &str); 7] = [
+        (
+            &["--vary", "contact_model=0:1", "--lhs", "4"],
+            "--vary contact_model=0:1",
+        ),
+        (
+            &[
+                "--vary",
+                "mu=0.2:1",
+                "--vary",
+                "max_steps=10:1000",
+                "--lhs",
+                "4",
+            ],
+            "--vary max_steps=10:1000",
+        ),
+        (&["--vary", "mu=-1:1:3"], "--vary mu=-1:1:3"),
+        (&["--vary", "e_n=0.5:1.5:3"], "--vary e_n=0.5:1.5:3"),
+        (
+            &["--vary", "contact_model=0:1:3"],
+            "--vary contact_model=0:1:3",
+        ),
+        (
+            &["--vary", "control_mode=0:5:6"],
+            "--vary control_mode=0:5:6",
+        ),
+        // l_p must stay below R (0.076 m): the last grid value is not.
+        (&["--vary", "l_p=0.05:0.1:3"], "--vary l_p=0.05:0.1:3"),
+    ];
+    for (extra, needle) in cases {
+        let mut a = vec!["sweep", "--out", o];
+        a.extend_from_slice(extra);
+        refused(&a, &out, &[needle]);
+    }
+}
+
+/// A run that fails for physics reasons (here the step size underflows:
+/// k_p = 1e3 on a 1e-9 kg pendulum is too stiff) is a row with an error;
+/// the other rows are run and the sweep succeeds.
+#[test]
+fn a_failing_run_is_an_error_row_and_the_sweep_goes_on() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    wheelbot(&[
+        "sweep",
+        "--vary",
+        "m_p=1e-9:0.12:2",
+        "--vary",
+        "mu=0.4:0.8:2",
+        "--set",
+        "k_p=1e3",
+        "--t-end",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (h, rs) = rows(&out);
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    assert_eq!(rs.len(), 4);
+    for r in &rs {
+        let failed = !r[col("error")].is_empty();
+        assert_eq!(failed, r[col("m_p")] == "0.000000001", "{r:?}");
+        assert_eq!(r[col("end_time")].is_empty(), failed, "{r:?}");
+    }
 }

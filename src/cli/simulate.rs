@@ -68,6 +68,53 @@ pub struct SimulateArgs {
 /// The Integer settings `--set` accepts besides the Real parameters.
 const INTEGERS: [&str; 4] = ["contact_model", "control_mode", "reference", "max_steps"];
 
+/// What a `--set NAME` takes, as the FMU declares it (its `min`/`max`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Declared {
+    Real {
+        min: f64,
+        max: f64,
+    },
+    /// An Integer or an Enumeration's codes, `min..=max`.
+    Integer {
+        min: i64,
+        max: i64,
+    },
+}
+
+/// The declared type and range of a `--set` name (`None`: unknown).
+pub fn declared(name: &str) -> Option<Declared> {
+    use crate::sim::config::{H_MAX_RANGE, MAX_STEPS_RANGE, RTOL_RANGE};
+    let int = |min: i64, max: i64| Some(Declared::Integer { min, max });
+    let real = |r: crate::physics::params::Range| {
+        Some(Declared::Real {
+            min: r.min,
+            max: r.max,
+        })
+    };
+    match name {
+        "contact_model" => int(0, 1),
+        "control_mode" => int(0, 2),
+        "reference" => int(1, 2),
+        "max_steps" => int(MAX_STEPS_RANGE.0 as i64, MAX_STEPS_RANGE.1 as i64),
+        "rtol" => real(RTOL_RANGE),
+        "h_max" => real(H_MAX_RANGE),
+        _ => crate::physics::params::RANGES
+            .iter()
+            .find(|r| r.name == name)
+            .and_then(|&r| real(r)),
+    }
+}
+
+/// Every name `--set` takes, for messages.
+pub fn known_names() -> String {
+    format!(
+        "{}, rtol, h_max, {}",
+        Params::NAMES.join(", "),
+        INTEGERS.join(", ")
+    )
+}
+
 /// Applies `NAME=VALUE` settings to a configuration; names the bad one.
 /// `reference` is refused when `table_given` (a reference file decides).
 pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Result<(), String> {
@@ -134,9 +181,8 @@ pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
             }
             _ => {
                 return Err(format!(
-                    "--set: unknown parameter `{name}`; known: {}, rtol, h_max, {}",
-                    Params::NAMES.join(", "),
-                    INTEGERS.join(", ")
+                    "--set: unknown parameter `{name}`; known: {}",
+                    known_names()
                 ))
             }
         }
@@ -145,24 +191,33 @@ pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
 }
 
 pub fn config_from(args: &SimulateArgs) -> Result<Config, String> {
-    let reference = match &args.reference_file {
+    let mut cfg = base_config(args.reference, args.reference_file.as_deref())?;
+    apply_sets(&mut cfg, &args.set, args.reference_file.is_some())?;
+    Ok(cfg)
+}
+
+/// The configuration of `simulate` before any `--set`: the reference (a
+/// file is read here) and the paper's proportional controller.
+pub fn base_config(
+    reference: ReferenceArg,
+    reference_file: Option<&std::path::Path>,
+) -> Result<Config, String> {
+    let reference = match reference_file {
         Some(path) => {
             let table = Table::read_file(path)
                 .map_err(|e| format!("--reference-file {}: {e}", path.display()))?;
             Reference::Table(table)
         }
-        None => Reference::Profile(match args.reference {
+        None => Reference::Profile(match reference {
             ReferenceArg::VerticalJump => Profile::VerticalJump,
             ReferenceArg::HorizontalJump => Profile::HorizontalJump,
         }),
     };
-    let mut cfg = Config {
+    Ok(Config {
         reference,
         control: ControlMode::Proportional,
         ..Config::default()
-    };
-    apply_sets(&mut cfg, &args.set, args.reference_file.is_some())?;
-    Ok(cfg)
+    })
 }
 
 pub fn simulate(args: &SimulateArgs) -> Result<(), String> {

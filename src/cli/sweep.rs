@@ -3,8 +3,9 @@
 //! and a line plot or heat map of one figure.
 
 use super::run;
-use super::simulate::{config_from, ReferenceArg, SimulateArgs};
+use super::simulate::{apply_sets, base_config, declared, known_names, Declared, ReferenceArg};
 use crate::design::sweep::{figures, grid, latin_hypercube, Vary, FIGURES};
+use crate::sim::Config;
 use clap::Args;
 use plotters::prelude::*;
 use rayon::prelude::*;
@@ -58,33 +59,105 @@ fn set_of(name: &str, v: f64) -> String {
     format!("{name}={v}")
 }
 
-/// The `simulate` arguments of one sample.
-pub fn sample_args(args: &SweepArgs, axes: &[Vary], p: &[f64]) -> SimulateArgs {
+/// The `--set` arguments of one sample: the fixed ones, then the axes'.
+pub fn sample_sets(args: &SweepArgs, axes: &[Vary], p: &[f64]) -> Vec<String> {
     let mut set = args.set.clone();
     set.extend(axes.iter().zip(p).map(|(a, &v)| set_of(&a.name, v)));
-    SimulateArgs {
-        reference: args.reference,
-        reference_file: args.reference_file.clone(),
-        set,
-        out: PathBuf::new(),
-        plot: None,
-        summary_json: None,
-        dt: args.dt,
-        t_end: args.t_end,
-        animate: None,
-        animate_speed: 1.0,
-    }
+    set
 }
 
 /// The samples and, for each, its figures or the reason the run failed.
 pub type Rows = Vec<(Vec<f64>, Result<Vec<Option<f64>>, String>)>;
 
-pub fn run_sweep(args: &SweepArgs) -> Result<(Vec<Vary>, Rows), String> {
+/// A sweep checked against everything its arguments decide, before any run.
+pub struct Plan {
+    pub axes: Vec<Vary>,
+    pub samples: Vec<Vec<f64>>,
+    /// The configuration before any `--set` (the reference file read once).
+    pub base: Config,
+}
+
+/// The axes against the declared parameters: each named once (and not
+/// also `--set`), a Real's range within its declared min/max, an Integer
+/// or Enumeration only on a grid of its valid integers. A Latin hypercube
+/// is refused over an Integer parameter rather than rounded: rounding
+/// would break the one-point-per-stratum property the design promises.
+fn check_axes(args: &SweepArgs, axes: &[Vary]) -> Result<(), String> {
+    for (i, a) in axes.iter().enumerate() {
+        if let Some(b) = axes[..i].iter().find(|b| b.name == a.name) {
+            return Err(format!(
+                "--vary {}: given more than once (`{}` and `{}`): vary each parameter once",
+                a.name, b.spec, a.spec
+            ));
+        }
+        let set_here = args
+            .set
+            .iter()
+            .any(|s| s.split_once('=').is_some_and(|(n, _)| n.trim() == a.name));
+        if set_here {
+            return Err(format!(
+                "--set {} and --vary {}: a varied parameter cannot also be set",
+                a.name, a.spec
+            ));
+        }
+        match declared(&a.name) {
+            None => {
+                return Err(format!(
+                    "--vary {}: unknown parameter `{}`; known: {}",
+                    a.spec,
+                    a.name,
+                    known_names()
+                ))
+            }
+            Some(Declared::Real { min, max }) => {
+                if !(min <= a.lo.min(a.hi) && a.lo.max(a.hi) <= max) {
+                    return Err(format!(
+                        "--vary {}: {} must be within its declared range [{min}, {max}]",
+                        a.spec, a.name
+                    ));
+                }
+            }
+            Some(Declared::Integer { min, max }) => {
+                if args.lhs.is_some() {
+                    return Err(format!(
+                        "--vary {}: {} is an Integer parameter and --lhs samples continuous \
+                         ranges; sweep it on a grid (NAME=LO:HI:N with integer values)",
+                        a.spec, a.name
+                    ));
+                }
+                if let Some(v) = a
+                    .values()
+                    .into_iter()
+                    .find(|&v| !(v.fract() == 0.0 && (min as f64..=max as f64).contains(&v)))
+                {
+                    return Err(format!(
+                        "--vary {}: {} takes the integers {min} to {max}; the grid value {v} is not one",
+                        a.spec, a.name
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Parses and checks a sweep: every refusal the arguments decide happens
+/// here (exit 2, the argument named), so that a sweep either stops before
+/// its first run or runs every sample, a failing run becoming an error row.
+pub fn plan(args: &SweepArgs) -> Result<Plan, String> {
     let axes: Vec<Vary> = args
         .vary
         .iter()
         .map(|s| Vary::parse(s))
         .collect::<Result<_, _>>()?;
+    check_axes(args, &axes)?;
+    // What `run` would refuse in every row.
+    if !(args.dt.is_finite() && args.dt > 0.0) {
+        return Err(format!("--dt: must be positive, got {}", args.dt));
+    }
+    if !(args.t_end.is_finite() && args.t_end > 0.0) {
+        return Err(format!("--t-end: must be positive, got {}", args.t_end));
+    }
     // The runs are planned before they start: a bound on their number
     // keeps a typo (1e6 × 1e6) from taking the machine's memory.
     let planned = match args.lhs {
@@ -105,18 +178,49 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(Vec<Vary>, Rows), String> {
         }
         None => {
             if let Some(a) = axes.iter().find(|a| a.n.is_none()) {
-                return Err(format!("--vary {}: a grid axis needs LO:HI:N", a.name));
+                return Err(format!("--vary {}: a grid axis needs LO:HI:N", a.spec));
             }
             grid(&axes)
         }
     };
-    // Refuse bad names and values before any run.
-    for p in [samples.first(), samples.last()].into_iter().flatten() {
-        config_from(&sample_args(args, &axes, p))?;
+    let base = base_config(args.reference, args.reference_file.as_deref())?;
+    // Every sample's settings together (`l_p < R` may fail at some only),
+    // checked on a copy without the table: the check does not need it.
+    let probe = Config {
+        reference: crate::control::Reference::Input,
+        ..base.clone()
+    };
+    let table_given = args.reference_file.is_some();
+    for p in &samples {
+        let sets = sample_sets(args, &axes, p);
+        apply_sets(&mut probe.clone(), &sets, table_given).map_err(|e| {
+            let at: Vec<String> = axes
+                .iter()
+                .zip(p)
+                .map(|(a, &v)| set_of(&a.name, v))
+                .collect();
+            let specs: Vec<&str> = axes.iter().map(|a| a.spec.as_str()).collect();
+            format!(
+                "--vary {}: at {}: {e}",
+                specs.join(" --vary "),
+                at.join(", ")
+            )
+        })?;
     }
+    Ok(Plan {
+        axes,
+        samples,
+        base,
+    })
+}
+
+pub fn run_sweep(args: &SweepArgs) -> Result<(Vec<Vary>, Rows), String> {
+    let plan = plan(args)?;
+    let table_given = args.reference_file.is_some();
     let one = |p: &Vec<f64>| {
-        let r = config_from(&sample_args(args, &axes, p))
-            .and_then(|cfg| run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string()));
+        let mut cfg = plan.base.clone();
+        let r = apply_sets(&mut cfg, &sample_sets(args, &plan.axes, p), table_given)
+            .and_then(|()| run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string()));
         (p.clone(), r.map(|r| figures(&r.summary)))
     };
     let mut pool = rayon::ThreadPoolBuilder::new();
@@ -125,8 +229,8 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(Vec<Vary>, Rows), String> {
     }
     let pool = pool.build().map_err(|e| format!("--threads: {e}"))?;
     // An indexed parallel map: rows come back in sample order.
-    let rows = pool.install(|| samples.par_iter().map(one).collect());
-    Ok((axes, rows))
+    let rows = pool.install(|| plan.samples.par_iter().map(one).collect());
+    Ok((plan.axes, rows))
 }
 
 pub fn csv(axes: &[Vary], rows: &Rows) -> String {

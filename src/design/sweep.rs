@@ -11,6 +11,8 @@ pub struct Vary {
     pub hi: f64,
     /// Grid points (`None` for a range given without a count).
     pub n: Option<usize>,
+    /// The argument as given (`mu=0.2:1.0:9`), for messages.
+    pub spec: String,
 }
 
 impl Vary {
@@ -41,6 +43,7 @@ impl Vary {
             lo,
             hi,
             n,
+            spec: s.to_string(),
         })
     }
 
