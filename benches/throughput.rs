@@ -21,7 +21,7 @@ fn one_run(rtol: f64) -> f64 {
     };
     // total-distance: decided only at the end, so every run goes to 8 s.
     let obj = Objective::parse("total-distance").unwrap();
-    evaluate(cfg, &obj, 1e-3, 8.0).unwrap().value
+    evaluate(cfg, &obj, 1e-3, 8.0).unwrap().score
 }
 
 /// This process's CPU time (user + system, s), from /proc (clock ticks of

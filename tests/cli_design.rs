@@ -67,7 +67,11 @@ fn figures_of(s: &serde_json::Value) -> Vec<(&'static str, Option<f64>)> {
                 .first()
                 .and_then(|f| f["distance_body_lengths"].as_f64()),
         ),
-        ("total_distance_body_lengths", Some(dists.iter().sum())),
+        // Missing without a landed flight.
+        (
+            "total_distance_body_lengths",
+            dists.iter().copied().reduce(|a, b| a + b),
+        ),
         ("end_time", f("end_time")),
     ]
 }
@@ -213,6 +217,11 @@ fn optimized_reference_replays_to_the_same_flights() {
             .count(),
         4
     );
+    // The run flies: its score is the objective, in the log and the summary.
+    let last = last_row(&dir.join("convergence.csv"));
+    let score = s["score"].as_f64().unwrap();
+    assert_eq!(num(&last["best_so_far_score"]).to_bits(), score.to_bits());
+    assert_eq!(score, s["value_body_lengths"].as_f64().unwrap());
 }
 
 /// Red team: a sweep of 1e6 × 1e6 runs planned all its rows before the
@@ -414,5 +423,152 @@ fn a_failing_run_is_an_error_row_and_the_sweep_goes_on() {
         let failed = !r[col("error")].is_empty();
         assert_eq!(failed, r[col("m_p")] == "0.000000001", "{r:?}");
         assert_eq!(r[col("end_time")].is_empty(), failed, "{r:?}");
+    }
+}
+
+/// The last line of a CSV as a map from the header's names.
+fn last_row(p: &Path) -> std::collections::HashMap<String, String> {
+    let (h, rs) = rows(p);
+    h.into_iter().zip(rs.last().unwrap().clone()).collect()
+}
+
+fn num(s: &str) -> f64 {
+    s.parse().unwrap()
+}
+
+/// Red team: `--generations 0` ran one generation. It is refused.
+#[test]
+fn zero_generations_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    refused(
+        &[
+            "optimize",
+            "--generations",
+            "0",
+            "--out-dir",
+            dir.to_str().unwrap(),
+        ],
+        &dir,
+        &["--generations"],
+    );
+}
+
+/// Red team: the baseline (the paper's vertical jump) ignored
+/// `--psi-dot-max`, so the improvement was against a reference that broke
+/// the limit. The baseline is the paper's profile under the same limit:
+/// what `simulate` gives for the vertical jump clamped to ±100 rad/s.
+#[test]
+fn the_baseline_obeys_the_speed_limit() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    wheelbot(&[
+        "optimize",
+        "--psi-dot-max",
+        "100",
+        "--generations",
+        "1",
+        "--population",
+        "4",
+        "--out-dir",
+        dir.to_str().unwrap(),
+    ]);
+    let s = json(&dir.join("summary.json"));
+    // The paper's vertical jump (-2t to 5 s, -40 to 5.2 s, then 200 rad/s)
+    // with every value clamped to the limit.
+    let clamped = d.path().join("clamped.csv");
+    std::fs::write(&clamped, "0,0\n5,-10\n5,-40\n5.2,-40\n5.2,100\n").unwrap();
+    let sum = d.path().join("c.json");
+    wheelbot(&[
+        "simulate",
+        "--reference-file",
+        clamped.to_str().unwrap(),
+        "--out",
+        d.path().join("c.csv").to_str().unwrap(),
+        "--summary-json",
+        sum.to_str().unwrap(),
+    ]);
+    let want = json(&sum)["apex_body_lengths"].as_f64().unwrap();
+    let base = s["paper_vertical_value_body_lengths"].as_f64().unwrap();
+    assert!(
+        (base - want).abs() <= 1e-9 * want,
+        "baseline {base}, clamped profile {want}"
+    );
+    let value = s["value_body_lengths"].as_f64().unwrap();
+    let imp = s["improvement_body_lengths"].as_f64().unwrap();
+    assert!(
+        (imp - (value - base)).abs() < 1e-12,
+        "{imp} vs {value} - {base}"
+    );
+}
+
+/// Red team: convergence.csv's best values included the box penalty (and
+/// the no-lift-off surrogate), the summary's did not. Both report the same
+/// score, named in the header; without a lift-off the objective's value
+/// and every flight figure are null, never a 0 that reads like a result.
+#[test]
+fn the_log_and_the_summary_report_the_same_best_and_a_run_without_flight_has_no_value() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    // A motor this weak never lifts the robot off.
+    wheelbot(&[
+        "optimize",
+        "--set",
+        "tau_max=0.001",
+        "--generations",
+        "2",
+        "--population",
+        "4",
+        "--t-end",
+        "6",
+        "--out-dir",
+        dir.to_str().unwrap(),
+    ]);
+    let s = json(&dir.join("summary.json"));
+    let last = last_row(&dir.join("convergence.csv"));
+    let score = s["score"].as_f64().unwrap();
+    assert_eq!(num(&last["best_so_far_score"]).to_bits(), score.to_bits());
+    assert!(
+        (-1.0..=0.0).contains(&score),
+        "the lift-off surrogate: {score}"
+    );
+    assert!(s["best_run"]["liftoff_time"].is_null());
+    for k in [
+        "value_body_lengths",
+        "paper_vertical_value_body_lengths",
+        "improvement_body_lengths",
+        "improvement_ratio",
+    ] {
+        assert!(s[k].is_null(), "{k} = {}", s[k]);
+    }
+}
+
+/// Red team: a run without a landed flight reported 0 for its total
+/// distance, like a real 0. Its flight figures are empty cells.
+#[test]
+fn a_sweep_row_without_flight_has_empty_flight_figures() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    wheelbot(&[
+        "sweep",
+        "--vary",
+        "tau_max=0.001:0.002:2",
+        "--t-end",
+        "6",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (h, rs) = rows(&out);
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    for r in &rs {
+        assert_eq!(r[col("jumps")], "0", "{r:?}");
+        for f in [
+            "apex_body_lengths",
+            "max_apex_body_lengths",
+            "first_distance_body_lengths",
+            "total_distance_body_lengths",
+        ] {
+            assert_eq!(r[col(f)], "", "{f} of a run without flight: {r:?}");
+        }
     }
 }

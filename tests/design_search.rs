@@ -95,7 +95,8 @@ fn one_thread_gives_what_two_threads_give() {
     let one = on_pool(1, &prob, &opts(3, 6));
     let two = on_pool(2, &prob, &opts(3, 6));
     assert_eq!(one.parameters, two.parameters);
-    assert_eq!(one.value.to_bits(), two.value.to_bits());
+    assert_eq!(one.score.to_bits(), two.score.to_bits());
+    assert_eq!(one.value.map(f64::to_bits), two.value.map(f64::to_bits));
     assert_eq!(one.log, two.log);
 }
 
@@ -129,8 +130,11 @@ fn the_cheap_evaluation_equals_a_whole_run() {
 #[test]
 fn beats_the_papers_vertical_jump_on_its_first_apex() {
     let prob = first_apex_problem();
-    let paper = prob.paper_vertical_value().unwrap();
-    assert!(paper > 0.0, "the paper's vertical jump lifts off");
+    let paper = prob
+        .paper_vertical_value()
+        .unwrap()
+        .expect("the paper's vertical jump lifts off");
+    assert!(paper > 0.0);
     // The search starts at the paper's profile; 25 generations of 16.
     let o = SearchOptions {
         population: Some(16),
@@ -138,11 +142,12 @@ fn beats_the_papers_vertical_jump_on_its_first_apex() {
     };
     let found = on_pool(2, &prob, &o);
     let p: Vec<f64> = found.parameters.iter().map(|(_, v)| *v).collect();
+    let value = found.value.expect("the best run lifts off");
     eprintln!(
         "first apex: optimised {:.4} BL, paper {:.4} BL (+{:.1} %) at {:?}",
-        found.value,
+        value,
         paper,
-        100.0 * (found.value / paper - 1.0),
+        100.0 * (value / paper - 1.0),
         found.parameters
     );
     // Under the same limits: the reference stays within the speed limit and
@@ -151,8 +156,8 @@ fn beats_the_papers_vertical_jump_on_its_first_apex() {
     for i in 0..8000 {
         assert!(r.value(i as f64 * 1e-3, 0.0).abs() <= DEFAULT_PSI_DOT_MAX);
     }
-    assert!(found.value > paper, "{} <= {paper}", found.value);
+    assert!(value > paper, "{value} <= {paper}");
     // The paper's own point is in the family and scores the paper's value.
     let own = evaluate(prob.config(&PAPER_VERTICAL), &prob.objective, 1e-3, 8.0).unwrap();
-    assert!((own.value - paper).abs() < 1e-9);
+    assert!((own.value.unwrap() - paper).abs() < 1e-9);
 }

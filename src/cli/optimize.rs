@@ -6,8 +6,8 @@
 use super::simulate::{apply_sets, jumps_path};
 use super::{plot, run};
 use crate::control::reference::PSI_DOT_REF_MAX;
-use crate::control::{ControlMode, Profile, Reference};
-use crate::design::family::{table_csv, DEFAULT_PSI_DOT_MAX, PAPER_VERTICAL};
+use crate::control::{ControlMode, Reference};
+use crate::design::family::{table_csv, DEFAULT_PSI_DOT_MAX, PAPER_HORIZONTAL, PAPER_VERTICAL};
 use crate::design::{evaluate, minimize, Family, Objective, Parametrisation, SearchOptions};
 use crate::sim::Config;
 use clap::{Args, ValueEnum};
@@ -44,6 +44,8 @@ pub struct OptimizeArgs {
     pub set: Vec<String>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The most generations to run (at least 1; the search may stop
+    /// earlier, once its values settle).
     #[arg(long, default_value_t = 40)]
     pub generations: usize,
     /// Points per generation (default: CMA-ES's 4 + 3 ln n).
@@ -111,42 +113,87 @@ impl Problem {
             .collect()
     }
 
-    /// What CMA-ES minimises: minus the score, plus the box penalty. A run
-    /// that fails scores below any run that stands.
+    /// What the search maximises at parameters `p` inside the box: the
+    /// run's [`score`](crate::design::Evaluation::score); a run that fails
+    /// scores below any run that stands. No box penalty: this is the number
+    /// reported (convergence log, summary), for candidates and the
+    /// baseline alike.
+    pub fn score(&self, p: &[f64]) -> f64 {
+        evaluate(self.config(p), &self.objective, self.dt, self.t_end)
+            .map_or(FAILED_SCORE, |e| e.score)
+    }
+
+    /// What CMA-ES minimises: minus the score, plus the box penalty.
     pub fn cost(&self, u: &[f64]) -> f64 {
         let (p, out) = self.decode(u);
-        let score = evaluate(self.config(&p), &self.objective, self.dt, self.t_end)
-            .map_or(-2.0, |e| e.score);
-        -score + BOX_PENALTY * out
+        -self.score(&p) + BOX_PENALTY * out
     }
 
-    /// The objective of the paper's vertical jump (its built-in profile, not
-    /// the family) under the same model and limits.
-    pub fn paper_vertical_value(&self) -> Result<f64, String> {
-        self.paper_value(Profile::VerticalJump)
+    /// One of the paper's profiles (in the paper family's parameters) as a
+    /// candidate would be run: moved into the search box and clamped to
+    /// `±psi_dot_max`, so that the baseline obeys the candidates' limits.
+    pub fn baseline(&self, paper: &[f64; 5]) -> Baseline {
+        let par = Parametrisation {
+            family: Family::Paper,
+            psi_dot_max: self.par.psi_dot_max,
+        };
+        let parameters = par.clamp(paper);
+        let cfg = Config {
+            reference: Reference::Table(par.table(&parameters)),
+            ..self.base.clone()
+        };
+        let e = evaluate(cfg, &self.objective, self.dt, self.t_end);
+        Baseline {
+            parameters,
+            score: e.as_ref().map_or(FAILED_SCORE, |e| e.score),
+            value: e.map_err(|e| e.to_string()),
+        }
     }
 
-    /// The objective of one of the paper's profiles under the same model
-    /// and limits.
-    pub fn paper_value(&self, profile: Profile) -> Result<f64, String> {
-        let mut cfg = self.base.clone();
-        cfg.reference = Reference::Profile(profile);
-        let e = evaluate(cfg, &self.objective, self.dt, self.t_end).map_err(|e| e.to_string())?;
-        Ok(e.value)
+    /// The objective of the paper's vertical jump under the same model and
+    /// limits (`None`: the flight it needs never happens).
+    pub fn paper_vertical_value(&self) -> Result<Option<f64>, String> {
+        self.baseline(&PAPER_VERTICAL).value.map(|e| e.value)
     }
+}
+
+/// The score of a run that fails (below the lift-off surrogate's -1).
+const FAILED_SCORE: f64 = -2.0;
+
+/// The paper's profile under the problem's limits, and what it scores.
+#[derive(Debug, Clone)]
+pub struct Baseline {
+    /// The paper-family parameters actually run (clamped).
+    pub parameters: Vec<f64>,
+    pub score: f64,
+    pub value: Result<crate::design::Evaluation, String>,
 }
 
 /// The outcome of a search, in the problem's units.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Found {
     pub parameters: Vec<(String, f64)>,
-    pub value: f64,
+    /// The objective of the best run (`None`: a flight it needs never
+    /// happened).
+    pub value: Option<f64>,
+    /// The best run's score ([`Problem::score`]), the convergence log's
+    /// last `best_so_far_score`.
+    pub score: f64,
     pub evals: usize,
     pub generations: usize,
     pub stopped: Vec<String>,
-    /// `generation,evals,best,best_so_far,sigma,<parameters>` lines.
+    /// `generation,evals,best_score,best_so_far_score,sigma,<parameters>` lines.
     #[serde(skip)]
     pub log: String,
+}
+
+/// The convergence log's header: scores are [`Problem::score`], without
+/// the box penalty.
+pub fn log_header(names: &[String]) -> String {
+    format!(
+        "generation,evals,best_score,best_so_far_score,sigma,{}\n",
+        names.join(",")
+    )
 }
 
 /// Runs the search on the current rayon pool; `tick` after each generation.
@@ -156,24 +203,36 @@ pub fn search(
     mut tick: impl FnMut(),
 ) -> Result<Found, String> {
     let names = prob.par.names();
-    let mut log = format!(
-        "generation,evals,best,best_so_far,sigma,{}\n",
-        names.join(",")
-    );
+    let mut log = log_header(&names);
     let x0 = prob.encode(&prob.par.start());
+    // The score of the best so far, computed again only when it moves.
+    let mut best: Option<(Vec<f64>, f64)> = None;
     let res = minimize(
         |u| prob.cost(u),
         &x0,
         opts,
         |g| {
+            // Scores of the decoded points (a point outside the box runs
+            // clamped to it), evaluated again so that the log carries the
+            // score, not the cost with its penalty.
             let (p, _) = prob.decode(&g.best_x);
+            let so_far = match &best {
+                Some((x, s)) if *x == g.best_x => *s,
+                _ => prob.score(&p),
+            };
+            best = Some((g.best_x.clone(), so_far));
+            let this = if g.x == g.best_x {
+                so_far
+            } else {
+                prob.score(&prob.decode(&g.x).0)
+            };
             let ps: Vec<String> = p.iter().map(|v| v.to_string()).collect();
             log.push_str(&format!(
                 "{},{},{},{},{},{}\n",
                 g.index,
                 g.evals,
-                -g.best,
-                -g.best_so_far,
+                this,
+                so_far,
                 g.sigma,
                 ps.join(",")
             ));
@@ -181,12 +240,12 @@ pub fn search(
         },
     )?;
     let (p, _) = prob.decode(&res.best_x);
-    let value = evaluate(prob.config(&p), &prob.objective, prob.dt, prob.t_end)
-        .map_err(|e| e.to_string())?
-        .value;
+    let e = evaluate(prob.config(&p), &prob.objective, prob.dt, prob.t_end)
+        .map_err(|e| e.to_string())?;
     Ok(Found {
         parameters: names.into_iter().zip(p).collect(),
-        value,
+        value: e.value,
+        score: e.score,
         evals: res.evals,
         generations: res.generations,
         stopped: res.stopped,
@@ -238,6 +297,10 @@ pub fn problem_from(args: &OptimizeArgs) -> Result<Problem, String> {
 }
 
 pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
+    // Zero would still run the crate's first generation.
+    if args.generations == 0 {
+        return Err("--generations: at least 1".into());
+    }
     let prob = problem_from(args)?;
     let opts = SearchOptions {
         seed: args.seed,
@@ -262,7 +325,10 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
     );
     let found = pool.install(|| search(&prob, &opts, || bar.inc(1)))?;
     bar.finish_and_clear();
-    let paper = prob.paper_vertical_value()?;
+    // The paper's profiles under the same limits as every candidate.
+    let vertical = prob.baseline(&PAPER_VERTICAL);
+    let paper = vertical.value.clone()?.value;
+    let horizontal = prob.baseline(&PAPER_HORIZONTAL).value?.value;
 
     let dir = &args.out_dir;
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -302,15 +368,17 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         "psi_dot_max": prob.par.psi_dot_max,
         "parameters": found.parameters.iter().map(|(n, v)| (n.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         "value_body_lengths": found.value,
+        "score": found.score,
         "paper_vertical_value_body_lengths": paper,
-        "improvement_body_lengths": found.value - paper,
-        "improvement_ratio": if paper > 0.0 { Some(found.value / paper) } else { None },
+        "paper_vertical_score": vertical.score,
+        "improvement_body_lengths": found.value.zip(paper).map(|(v, p)| v - p),
+        "improvement_ratio": found.value.zip(paper).filter(|&(_, p)| p > 0.0).map(|(v, p)| v / p),
         "seed": args.seed,
         "evals": found.evals,
         "generations": found.generations,
         "stopped": found.stopped,
-        "paper_vertical_parameters": PAPER_VERTICAL,
-        "paper_horizontal_value_body_lengths": prob.paper_value(Profile::HorizontalJump)?,
+        "paper_vertical_parameters": vertical.parameters,
+        "paper_horizontal_value_body_lengths": horizontal,
         "best_run": best.summary,
     });
     write(
@@ -318,12 +386,17 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         &(serde_json::to_string_pretty(&summary).expect("serializes") + "\n"),
     )?;
     let mut err = std::io::stderr();
+    let bl = |v: Option<f64>| {
+        v.map_or("none (no such flight)".into(), |v| {
+            format!("{v:.4} body lengths")
+        })
+    };
     let _ = writeln!(
         err,
-        "{}: {:.4} body lengths (paper's vertical jump: {:.4}) after {} runs; {}",
+        "{}: {} (paper's vertical jump under the same limits: {}) after {} runs; {}",
         prob.objective.name(),
-        found.value,
-        paper,
+        bl(found.value),
+        bl(paper),
         found.evals,
         found
             .parameters

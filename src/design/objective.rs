@@ -45,20 +45,23 @@ impl Term {
         }
     }
 
-    /// The value in body lengths (0 if the flight it needs never happened).
-    fn value(self, fl: &[Flight]) -> f64 {
+    /// The value in body lengths; `None` if the flight it needs never
+    /// happened (no lift-off, fewer than K flights, or a flight that had
+    /// not landed when the run ended, for a distance): a missing figure,
+    /// not a 0.
+    fn value(self, fl: &[Flight]) -> Option<f64> {
         match self {
-            Term::FirstApex => fl.first().map_or(0.0, |f| f.apex_body_lengths),
-            Term::MaxApex => fl.iter().map(|f| f.apex_body_lengths).fold(0.0, f64::max),
+            Term::FirstApex => fl.first().map(|f| f.apex_body_lengths),
+            Term::MaxApex => fl.iter().map(|f| f.apex_body_lengths).reduce(f64::max),
             Term::FlightDistance(k) => fl
                 .get(k - 1)
                 .and_then(|f| f.distance_body_lengths)
-                .map_or(0.0, f64::abs),
+                .map(f64::abs),
             Term::TotalDistance => fl
                 .iter()
                 .filter_map(|f| f.distance_body_lengths)
-                .sum::<f64>()
-                .abs(),
+                .reduce(|a, b| a + b)
+                .map(f64::abs),
         }
     }
 
@@ -126,9 +129,24 @@ impl Objective {
         format!("mix:{}", parts.join(","))
     }
 
-    /// The objective's value (body lengths) from a run's flights.
-    pub fn value(&self, fl: &[Flight]) -> f64 {
-        self.terms.iter().map(|&(t, w)| w * t.value(fl)).sum()
+    /// The objective's value (body lengths) from a run's flights; `None`
+    /// unless every term has its flight.
+    pub fn value(&self, fl: &[Flight]) -> Option<f64> {
+        self.terms
+            .iter()
+            .map(|&(t, w)| t.value(fl).map(|v| w * v))
+            .sum()
+    }
+
+    /// What the search ranks a run that lifted off by: the weighted sum
+    /// with a missing term counting 0 (a flight that never happened adds
+    /// nothing), so that a mix still rewards the terms a run achieves. It
+    /// equals [`Objective::value`] whenever that is defined.
+    fn partial_value(&self, fl: &[Flight]) -> f64 {
+        self.terms
+            .iter()
+            .map(|&(t, w)| t.value(fl).map_or(0.0, |v| w * v))
+            .sum()
     }
 
     /// Landed flights after which the run may stop (`None`: run to the end).
@@ -143,13 +161,15 @@ impl Objective {
 /// The result of one cheap run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
-    /// The objective (body lengths), or, if the robot never left the
-    /// ground, `-min lambda_2 / (m g)` in `[-1, 0]`: how close it came to
-    /// lifting off. It rises continuously to 0 at lift-off, so that a search
-    /// started where nothing jumps has a slope to climb instead of a plateau.
+    /// What the search maximises: if the robot lifted off, the objective
+    /// with a missing term counting 0 (the objective itself whenever it is
+    /// defined); if it never left the ground, `-min lambda_2 / (m g)` in
+    /// `[-1, 0]`: how close it came to lifting off. It rises continuously
+    /// to 0 at lift-off, so that a search started where nothing jumps has a
+    /// slope to climb instead of a plateau.
     pub score: f64,
-    /// The objective proper (0 without a flight).
-    pub value: f64,
+    /// The objective proper; `None` if a flight it needs never happened.
+    pub value: Option<f64>,
     pub flights: Vec<Flight>,
     /// Where the run stopped (s).
     pub end_time: f64,
@@ -208,7 +228,7 @@ pub fn evaluate(cfg: Config, obj: &Objective, dt: f64, t_end: f64) -> Result<Eva
     let score = if fl.is_empty() {
         -(min_lambda / weight).clamp(0.0, 1.0)
     } else {
-        value
+        obj.partial_value(&fl)
     };
     Ok(Evaluation {
         score,
@@ -244,5 +264,42 @@ mod tests {
         assert!(Objective::parse("flight-distance:0").is_err());
         assert!(Objective::parse("mix:first-apex").is_err());
         assert!(Objective::parse("highest").is_err());
+    }
+
+    fn flight(apex: f64, distance: Option<f64>) -> Flight {
+        Flight {
+            liftoff_time: 1.0,
+            landing_time: distance.map(|_| 1.1),
+            apex_y: apex,
+            apex_body_lengths: apex,
+            distance,
+            distance_body_lengths: distance,
+            bounce: false,
+        }
+    }
+
+    /// Red team: a run without the flight an objective needs reported 0,
+    /// like a real 0. Its value is missing; the search's partial value
+    /// counts only the terms that exist.
+    #[test]
+    fn a_missing_flight_is_a_missing_value() {
+        let apex = Objective::parse("first-apex").unwrap();
+        let dist2 = Objective::parse("flight-distance:2").unwrap();
+        let total = Objective::parse("total-distance").unwrap();
+        let mix = Objective::parse("mix:first-apex=1,flight-distance:2=0.5").unwrap();
+        for o in [&apex, &dist2, &total, &mix] {
+            assert_eq!(o.value(&[]), None, "{}", o.name());
+        }
+        let one = [flight(0.3, Some(-0.4))];
+        assert_eq!(apex.value(&one), Some(0.3));
+        assert_eq!(total.value(&one), Some(0.4));
+        assert_eq!(dist2.value(&one), None);
+        assert_eq!(mix.value(&one), None);
+        assert_eq!(mix.partial_value(&one), 0.3);
+        // A flight still in the air at the end has no distance.
+        assert_eq!(total.value(&[flight(0.3, None)]), None);
+        let two = [flight(0.3, Some(-0.4)), flight(0.2, Some(1.0))];
+        assert_eq!(mix.value(&two), Some(0.3 + 0.5));
+        assert_eq!(mix.partial_value(&two), 0.3 + 0.5);
     }
 }

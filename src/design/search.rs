@@ -42,8 +42,9 @@ impl Default for SearchOptions {
 pub struct Generation {
     pub index: usize,
     pub evals: usize,
-    /// Best value of this generation.
+    /// Best value of this generation, and where.
     pub best: f64,
+    pub x: Vec<f64>,
     /// Best value so far, and where.
     pub best_so_far: f64,
     pub best_x: Vec<f64>,
@@ -96,6 +97,7 @@ where
                 index: es.generation(),
                 evals: es.function_evals(),
                 best: b.value,
+                x: b.point.as_slice().to_vec(),
                 best_so_far,
                 best_x: best_x.clone(),
                 sigma: es.sigma(),

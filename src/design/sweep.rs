@@ -147,11 +147,12 @@ pub const FIGURES: [&str; 11] = [
 /// run has none, e.g. no landing).
 pub fn figures(s: &Summary) -> Vec<Option<f64>> {
     let first_distance = s.flights.first().and_then(|f| f.distance_body_lengths);
-    let total: f64 = s
+    // Missing (an empty cell) without a landed flight, not a 0.
+    let total = s
         .flights
         .iter()
         .filter_map(|f| f.distance_body_lengths)
-        .sum();
+        .reduce(|a, b| a + b);
     vec![
         s.liftoff_time,
         s.landing_time,
@@ -162,7 +163,7 @@ pub fn figures(s: &Summary) -> Vec<Option<f64>> {
         Some(s.landings as f64),
         s.max_apex_body_lengths,
         first_distance,
-        Some(total),
+        total,
         Some(s.end_time),
     ]
 }
