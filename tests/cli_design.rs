@@ -572,3 +572,50 @@ fn a_sweep_row_without_flight_has_empty_flight_figures() {
         }
     }
 }
+
+/// Red team: with one output path unusable (best.html a directory), the
+/// other outputs were written and that one not. Every output path is
+/// checked before the work starts: exit 2 naming it, nothing written.
+#[test]
+fn an_unusable_output_path_is_refused_before_anything_is_written() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    std::fs::create_dir_all(dir.join("best.html")).unwrap();
+    let o = wheelbot_any(&[
+        "optimize",
+        "--generations",
+        "1",
+        "--population",
+        "4",
+        "--out-dir",
+        dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("best.html"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, ["best.html"], "written despite the refusal");
+
+    // sweep: the plot's path is a directory; simulate: the animation's,
+    // and a plot under a regular file.
+    let out = d.path().join("s.csv");
+    let o = out.to_str().unwrap();
+    let plotdir = d.path().join("plot.svg");
+    std::fs::create_dir_all(&plotdir).unwrap();
+    let p = plotdir.to_str().unwrap();
+    let file = d.path().join("file");
+    std::fs::write(&file, "").unwrap();
+    let under = file.join("x.svg");
+    let u = under.to_str().unwrap();
+    refused(
+        &["sweep", "--vary", "mu=0.3:0.9:2", "--out", o, "--plot", p],
+        &out,
+        &[p],
+    );
+    refused(&["simulate", "--out", o, "--animate", p], &out, &[p]);
+    refused(&["simulate", "--out", o, "--plot", u], &out, &[u]);
+    refused(&["simulate", "--out", p], &out, &[p]);
+}

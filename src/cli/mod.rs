@@ -6,6 +6,7 @@ pub mod animate;
 pub mod compare;
 #[cfg(feature = "design")]
 pub mod optimize;
+pub mod outputs;
 pub mod plot;
 pub mod run;
 pub mod simulate;

@@ -67,6 +67,17 @@ pub struct OptimizeArgs {
     pub out_dir: PathBuf,
 }
 
+/// The files written to `--out-dir` (and `best_jumps.svg` when the best
+/// run flies).
+const OUTPUTS: [&str; 6] = [
+    "best_reference.csv",
+    "convergence.csv",
+    "summary.json",
+    "best_run.csv",
+    "best.svg",
+    "best.html",
+];
+
 /// A design problem: the model, the parametrisation and the objective.
 #[derive(Debug, Clone)]
 pub struct Problem {
@@ -302,6 +313,17 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         return Err("--generations: at least 1".into());
     }
     let prob = problem_from(args)?;
+    // Every output path before the search: all are written or none.
+    let dir = &args.out_dir;
+    let svg = dir.join("best.svg");
+    let files: Vec<PathBuf> = OUTPUTS
+        .iter()
+        .map(|n| dir.join(n))
+        .chain([jumps_path(&svg)])
+        .collect();
+    let outs: Vec<(&str, &std::path::Path)> =
+        files.iter().map(|p| ("--out-dir", p.as_path())).collect();
+    let made = super::outputs::check_writable(&outs)?;
     let opts = SearchOptions {
         seed: args.seed,
         population: args.population,
@@ -323,14 +345,19 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         indicatif::ProgressStyle::with_template("{bar:40} generation {pos}/{len} {elapsed}")
             .expect("a valid template"),
     );
-    let found = pool.install(|| search(&prob, &opts, || bar.inc(1)))?;
+    let found = match pool.install(|| search(&prob, &opts, || bar.inc(1))) {
+        Ok(f) => f,
+        Err(e) => {
+            made.undo();
+            return Err(e);
+        }
+    };
     bar.finish_and_clear();
     // The paper's profiles under the same limits as every candidate.
     let vertical = prob.baseline(&PAPER_VERTICAL);
     let paper = vertical.value.clone()?.value;
     let horizontal = prob.baseline(&PAPER_HORIZONTAL).value?.value;
 
-    let dir = &args.out_dir;
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let write = |name: &str, text: &str| {
         let p = dir.join(name);
@@ -348,7 +375,6 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         csv.push('\n');
     }
     write("best_run.csv", &csv)?;
-    let svg = dir.join("best.svg");
     plot::paper_figure(&best.rows, &best.summary.flights, prob.base.params.r, &svg)?;
     if !best.summary.flights.is_empty() {
         plot::jumps_figure(

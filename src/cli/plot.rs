@@ -63,7 +63,10 @@ fn paths_panel(title: &'static str) -> Panel {
 pub fn paper_figure(rows: &[Row], flights: &[Flight], r: f64, path: &Path) -> Result<(), String> {
     let rows: Vec<&Outputs> = rows.iter().map(|r| &r.outputs).collect();
     if rows.len() < 2 {
-        return Err("nothing to plot".into());
+        return Err(format!(
+            "plot {}: nothing to plot (fewer than two rows)",
+            path.display()
+        ));
     }
     let panels = [
         paths_panel("(a) paths"),
@@ -117,7 +120,7 @@ pub fn paper_figure(rows: &[Row], flights: &[Flight], r: f64, path: &Path) -> Re
 pub fn jumps_figure(rows: &[Row], flights: &[Flight], r: f64, path: &Path) -> Result<(), String> {
     let rows: Vec<&Outputs> = rows.iter().map(|r| &r.outputs).collect();
     let Some(first) = flights.first() else {
-        return Err("no flight to plot".into());
+        return Err(format!("plot {}: no flight to plot", path.display()));
     };
     let t_end = rows.last().map_or(first.liftoff_time, |o| o.time);
     let t0 = (first.liftoff_time - 0.05 * (t_end - first.liftoff_time).max(0.2)).max(0.0);
@@ -186,7 +189,10 @@ fn draw(
         None => rows.to_vec(),
     };
     if shown.len() < 2 {
-        return Err("nothing to plot".into());
+        return Err(format!(
+            "plot {}: nothing to plot (fewer than two rows)",
+            path.display()
+        ));
     }
     let height = 375 * grid.0 as u32;
     let root = SVGBackend::new(path, (1200, height)).into_drawing_area();
@@ -294,4 +300,32 @@ fn draw_panel<DB: DrawingBackend>(
         .position(SeriesLabelPosition::UpperLeft)
         .draw()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Red team: a plot error did not name the file.
+    #[test]
+    fn plot_errors_name_the_file() {
+        let dir = std::env::temp_dir().join(format!("wb-plot-{}", std::process::id()));
+        let p = dir.join("none").join("p.svg");
+        let one = [Row {
+            outputs: crate::sim::Stepper::new(crate::sim::Config::default())
+                .unwrap()
+                .outputs(),
+            event: None,
+        }];
+        let name = p.display().to_string();
+        let e = paper_figure(&one, &[], 0.076, &p).unwrap_err();
+        assert!(e.contains(&name), "{e}");
+        let e = jumps_figure(&one, &[], 0.076, &p).unwrap_err();
+        assert!(e.contains(&name), "{e}");
+        // Enough rows, but the file cannot be written (its directory is
+        // missing): the drawing backend's error, with the file.
+        let two = [one[0], one[0]];
+        let e = paper_figure(&two, &[], 0.076, &p).unwrap_err();
+        assert!(e.contains(&name), "{e}");
+    }
 }

@@ -1,6 +1,6 @@
 //! `wheelbot simulate`: run a reference profile, write CSV, SVG and summary.
 
-use super::{animate, plot, run};
+use super::{animate, outputs, plot, run};
 use crate::control::{ControlMode, Profile, Reference, Table};
 use crate::physics::Params;
 use crate::sim::{Config, ContactModel};
@@ -222,9 +222,33 @@ pub fn base_config(
 
 pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
     let cfg = config_from(args)?;
+    if args.animate.is_some() && !(args.animate_speed.is_finite() && args.animate_speed > 0.0) {
+        return Err(format!(
+            "--animate-speed: must be positive, got {}",
+            args.animate_speed
+        ));
+    }
+    // Every output path before the run: all are written or none.
+    let jumps = args.plot.as_deref().map(jumps_path);
+    let summary = match args.summary_json.as_deref() {
+        Some("-") | None => None,
+        Some(f) => Some(PathBuf::from(f)),
+    };
+    let mut outs = vec![("--out", args.out.as_path())];
+    outs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
+    outs.extend(jumps.as_deref().map(|p| ("--plot", p)));
+    outs.extend(args.animate.as_deref().map(|p| ("--animate", p)));
+    outs.extend(summary.as_deref().map(|p| ("--summary-json", p)));
+    let made = outputs::check_writable(&outs)?;
     let r = cfg.params.r;
     let params = cfg.params;
-    let result = run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string())?;
+    let result = match run::run(cfg, args.dt, args.t_end) {
+        Ok(r) => r,
+        Err(e) => {
+            made.undo();
+            return Err(e.to_string());
+        }
+    };
     let io = |p: &std::path::Path, e: std::io::Error| format!("{}: {e}", p.display());
 
     let mut csv = String::with_capacity(result.rows.len() * 400);
@@ -245,12 +269,6 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
         }
     }
     if let Some(p) = &args.animate {
-        if !(args.animate_speed.is_finite() && args.animate_speed > 0.0) {
-            return Err(format!(
-                "--animate-speed: must be positive, got {}",
-                args.animate_speed
-            ));
-        }
         create_parent(p)?;
         let page = animate::html(&result.rows, &params, args.animate_speed);
         std::fs::write(p, page).map_err(|e| io(p, e))?;

@@ -216,6 +216,12 @@ pub fn plan(args: &SweepArgs) -> Result<Plan, String> {
 
 pub fn run_sweep(args: &SweepArgs) -> Result<(Vec<Vary>, Rows), String> {
     let plan = plan(args)?;
+    let rows = run_plan(args, &plan)?;
+    Ok((plan.axes, rows))
+}
+
+/// The runs of a plan, in parallel; rows in sample order.
+pub fn run_plan(args: &SweepArgs, plan: &Plan) -> Result<Rows, String> {
     let table_given = args.reference_file.is_some();
     let one = |p: &Vec<f64>| {
         let mut cfg = plan.base.clone();
@@ -229,8 +235,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(Vec<Vary>, Rows), String> {
     }
     let pool = pool.build().map_err(|e| format!("--threads: {e}"))?;
     // An indexed parallel map: rows come back in sample order.
-    let rows = pool.install(|| plan.samples.par_iter().map(one).collect());
-    Ok((plan.axes, rows))
+    Ok(pool.install(|| plan.samples.par_iter().map(one).collect()))
 }
 
 pub fn csv(axes: &[Vary], rows: &Rows) -> String {
@@ -268,9 +273,21 @@ pub fn sweep(args: &SweepArgs) -> Result<(), String> {
         .iter()
         .position(|f| *f == args.figure)
         .ok_or_else(|| format!("--figure: one of {}", FIGURES.join(", ")))?;
-    let (axes, rows) = run_sweep(args)?;
+    let plan = plan(args)?;
+    if args.plot.is_some() && !(1..=2).contains(&plan.axes.len()) {
+        return Err(format!(
+            "--plot: vary one or two parameters, not {}",
+            plan.axes.len()
+        ));
+    }
+    // Every output path before the first run: all are written or none.
+    let mut outs = vec![("--out", args.out.as_path())];
+    outs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
+    let _made = super::outputs::check_writable(&outs)?;
+    let rows = run_plan(args, &plan)?;
+    let axes = plan.axes;
     std::fs::write(&args.out, csv(&axes, &rows))
-        .map_err(|e| format!("{}: {e}", args.out.display()))?;
+        .map_err(|e| format!("--out {}: {e}", args.out.display()))?;
     if let Some(p) = &args.plot {
         let pts: Vec<(Vec<f64>, f64)> = rows
             .iter()
@@ -308,7 +325,22 @@ fn err(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 
+/// The plot's errors, naming its file.
 fn line_plot(x: &str, fig: &str, pts: &[(Vec<f64>, f64)], path: &Path) -> Result<(), String> {
+    draw_line(x, fig, pts, path).map_err(|e| format!("--plot {}: {e}", path.display()))
+}
+
+fn map_plot(
+    axes: &[Vary],
+    fig: &str,
+    pts: &[(Vec<f64>, f64)],
+    is_grid: bool,
+    path: &Path,
+) -> Result<(), String> {
+    draw_map(axes, fig, pts, is_grid, path).map_err(|e| format!("--plot {}: {e}", path.display()))
+}
+
+fn draw_line(x: &str, fig: &str, pts: &[(Vec<f64>, f64)], path: &Path) -> Result<(), String> {
     let root = SVGBackend::new(path, (800, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let (x0, x1) = span(pts.iter().map(|p| p.0[0]));
@@ -341,7 +373,7 @@ fn colour(u: f64) -> RGBColor {
     RGBColor(l(40.0, 250.0), l(40.0, 220.0), l(140.0, 30.0))
 }
 
-fn map_plot(
+fn draw_map(
     axes: &[Vary],
     fig: &str,
     pts: &[(Vec<f64>, f64)],
@@ -391,4 +423,28 @@ fn map_plot(
         .map_err(err)?;
     }
     root.present().map_err(err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Red team: a sweep plot's error did not name the file.
+    #[test]
+    fn plot_errors_name_the_file() {
+        let p = std::env::temp_dir()
+            .join(format!("wb-sweep-plot-{}", std::process::id()))
+            .join("none")
+            .join("s.svg");
+        let name = p.display().to_string();
+        let pts = vec![(vec![0.1, 0.2], 1.0), (vec![0.3, 0.4], 2.0)];
+        let e = line_plot("mu", "apex", &pts, &p).unwrap_err();
+        assert!(e.contains(&name), "{e}");
+        let axes = [
+            Vary::parse("mu=0.1:0.3:2").unwrap(),
+            Vary::parse("e_n=0.2:0.4:2").unwrap(),
+        ];
+        let e = map_plot(&axes, "apex", &pts, true, &p).unwrap_err();
+        assert!(e.contains(&name), "{e}");
+    }
 }
