@@ -619,3 +619,117 @@ fn an_unusable_output_path_is_refused_before_anything_is_written() {
     refused(&["simulate", "--out", o, "--plot", u], &out, &[u]);
     refused(&["simulate", "--out", p], &out, &[p]);
 }
+
+/// Starts `wheelbot args`, sends it `sig` after `after`, and waits at most
+/// a minute for it to end (killing it if it does not).
+fn interrupted(args: &[&str], sig: i32, after: std::time::Duration) -> std::process::Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(after);
+    // SAFETY: a signal to our own child, which has not been waited for.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(std::time::Duration::from_secs(60)) {
+        Ok(o) => o.unwrap(),
+        Err(_) => {
+            // SAFETY: as above; the child did not end on its own.
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+            panic!("wheelbot {args:?} did not end within 60 s of the signal");
+        }
+    }
+}
+
+/// Red team: Ctrl-C during a sweep wrote nothing. The rows finished are
+/// written, the exit status is 128 + SIGINT, and the message says so.
+#[test]
+fn an_interrupted_sweep_writes_the_rows_it_finished() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    // 10 000 runs on one thread: far more than a second and a half.
+    let o = interrupted(
+        &[
+            "sweep",
+            "--vary",
+            "mu=0.2:1.0:100",
+            "--vary",
+            "e_n=0:1:100",
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        libc::SIGINT,
+        std::time::Duration::from_millis(1500),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("SIGINT"), "{err}");
+    let (h, rs) = rows(&out);
+    assert_eq!(&h[..2], ["mu", "e_n"]);
+    assert!(!rs.is_empty() && rs.len() < 10_000, "{} rows", rs.len());
+    let col = h.iter().position(|c| c == "end_time").unwrap();
+    for r in &rs {
+        assert_eq!(r.len(), h.len());
+        assert_eq!(num(&r[col]), 8.0, "a finished run: {r:?}");
+    }
+}
+
+/// Red team: Ctrl-C during optimize wrote nothing. SIGTERM stops the
+/// search; the best so far, its files and the convergence log are
+/// written, and the exit status is 128 + SIGTERM.
+#[test]
+fn an_interrupted_search_writes_its_best_so_far() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    // A 30-knot table, all the way to 8 s: minutes of generations.
+    let o = interrupted(
+        &[
+            "optimize",
+            "--objective",
+            "total-distance",
+            "--family",
+            "knots",
+            "--knots",
+            "30",
+            "--generations",
+            "100000",
+            "--population",
+            "8",
+            "--threads",
+            "1",
+            "--out-dir",
+            dir.to_str().unwrap(),
+        ],
+        libc::SIGTERM,
+        std::time::Duration::from_millis(2500),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(143), "{err}");
+    assert!(err.contains("SIGTERM"), "{err}");
+    let s = json(&dir.join("summary.json"));
+    assert_eq!(s["interrupted"], "SIGTERM");
+    let (_, log) = rows(&dir.join("convergence.csv"));
+    assert!(!log.is_empty(), "generations were done before the signal");
+    assert_eq!(s["generations"].as_u64().unwrap() as usize, log.len());
+    let last = last_row(&dir.join("convergence.csv"));
+    assert_eq!(
+        num(&last["best_so_far_score"]).to_bits(),
+        s["score"].as_f64().unwrap().to_bits()
+    );
+    for f in [
+        "best_reference.csv",
+        "best_run.csv",
+        "best.svg",
+        "best.html",
+    ] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+}

@@ -5,6 +5,8 @@
 pub mod animate;
 pub mod compare;
 #[cfg(feature = "design")]
+pub mod interrupt;
+#[cfg(feature = "design")]
 pub mod optimize;
 pub mod outputs;
 pub mod plot;

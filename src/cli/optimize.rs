@@ -8,7 +8,7 @@ use super::{plot, run};
 use crate::control::reference::PSI_DOT_REF_MAX;
 use crate::control::{ControlMode, Reference};
 use crate::design::family::{table_csv, DEFAULT_PSI_DOT_MAX, PAPER_HORIZONTAL, PAPER_VERTICAL};
-use crate::design::{evaluate, minimize, Family, Objective, Parametrisation, SearchOptions};
+use crate::design::{evaluate, minimize_until, Family, Objective, Parametrisation, SearchOptions};
 use crate::sim::Config;
 use clap::{Args, ValueEnum};
 use std::io::{IsTerminal, Write};
@@ -193,6 +193,9 @@ pub struct Found {
     pub evals: usize,
     pub generations: usize,
     pub stopped: Vec<String>,
+    /// A stop request ended the search (the result is of the generations
+    /// completed before it).
+    pub interrupted: bool,
     /// `generation,evals,best_score,best_so_far_score,sigma,<parameters>` lines.
     #[serde(skip)]
     pub log: String,
@@ -208,9 +211,16 @@ pub fn log_header(names: &[String]) -> String {
 }
 
 /// Runs the search on the current rayon pool; `tick` after each generation.
-pub fn search(
+pub fn search(prob: &Problem, opts: &SearchOptions, tick: impl FnMut()) -> Result<Found, String> {
+    search_until(prob, opts, || false, tick)
+}
+
+/// [`search`] that ends once `stop()` is true, with the best of the
+/// generations completed (`Found::interrupted`).
+pub fn search_until(
     prob: &Problem,
     opts: &SearchOptions,
+    stop: impl Fn() -> bool + Sync,
     mut tick: impl FnMut(),
 ) -> Result<Found, String> {
     let names = prob.par.names();
@@ -218,10 +228,11 @@ pub fn search(
     let x0 = prob.encode(&prob.par.start());
     // The score of the best so far, computed again only when it moves.
     let mut best: Option<(Vec<f64>, f64)> = None;
-    let res = minimize(
+    let res = minimize_until(
         |u| prob.cost(u),
         &x0,
         opts,
+        stop,
         |g| {
             // Scores of the decoded points (a point outside the box runs
             // clamped to it), evaluated again so that the log carries the
@@ -260,6 +271,7 @@ pub fn search(
         evals: res.evals,
         generations: res.generations,
         stopped: res.stopped,
+        interrupted: res.interrupted,
         log,
     })
 }
@@ -345,7 +357,12 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         indicatif::ProgressStyle::with_template("{bar:40} generation {pos}/{len} {elapsed}")
             .expect("a valid template"),
     );
-    let found = match pool.install(|| search(&prob, &opts, || bar.inc(1))) {
+    // From here on a signal stops the search, which then writes its best
+    // so far (and the log) and exits with 128 + the signal.
+    let interrupt = super::interrupt::Interrupt::register()?;
+    let found = match pool
+        .install(|| search_until(&prob, &opts, || interrupt.requested(), || bar.inc(1)))
+    {
         Ok(f) => f,
         Err(e) => {
             made.undo();
@@ -403,6 +420,7 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         "evals": found.evals,
         "generations": found.generations,
         "stopped": found.stopped,
+        "interrupted": interrupt.signal().filter(|_| found.interrupted).map(super::interrupt::name),
         "paper_vertical_parameters": vertical.parameters,
         "paper_horizontal_value_body_lengths": horizontal,
         "best_run": best.summary,
@@ -436,5 +454,15 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         "{}",
         super::simulate::flights_table(&best.summary.flights)
     );
+    if let Some(sig) = interrupt.signal() {
+        super::interrupt::exit(
+            sig,
+            &format!(
+                "the best of {} generations is in {}",
+                found.generations,
+                dir.display()
+            ),
+        );
+    }
     Ok(())
 }

@@ -222,12 +222,25 @@ pub fn run_sweep(args: &SweepArgs) -> Result<(Vec<Vary>, Rows), String> {
 
 /// The runs of a plan, in parallel; rows in sample order.
 pub fn run_plan(args: &SweepArgs, plan: &Plan) -> Result<Rows, String> {
+    run_plan_until(args, plan, || false)
+}
+
+/// [`run_plan`] that starts no run once `stop()` is true: the rows are
+/// those of the runs finished (the runs under way finish), in sample order.
+pub fn run_plan_until(
+    args: &SweepArgs,
+    plan: &Plan,
+    stop: impl Fn() -> bool + Sync,
+) -> Result<Rows, String> {
     let table_given = args.reference_file.is_some();
     let one = |p: &Vec<f64>| {
+        if stop() {
+            return None;
+        }
         let mut cfg = plan.base.clone();
         let r = apply_sets(&mut cfg, &sample_sets(args, &plan.axes, p), table_given)
             .and_then(|()| run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string()));
-        (p.clone(), r.map(|r| figures(&r.summary)))
+        Some((p.clone(), r.map(|r| figures(&r.summary))))
     };
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = args.threads {
@@ -235,7 +248,8 @@ pub fn run_plan(args: &SweepArgs, plan: &Plan) -> Result<Rows, String> {
     }
     let pool = pool.build().map_err(|e| format!("--threads: {e}"))?;
     // An indexed parallel map: rows come back in sample order.
-    Ok(pool.install(|| plan.samples.par_iter().map(one).collect()))
+    let rows: Vec<_> = pool.install(|| plan.samples.par_iter().map(one).collect());
+    Ok(rows.into_iter().flatten().collect())
 }
 
 pub fn csv(axes: &[Vary], rows: &Rows) -> String {
@@ -284,7 +298,10 @@ pub fn sweep(args: &SweepArgs) -> Result<(), String> {
     let mut outs = vec![("--out", args.out.as_path())];
     outs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
     let _made = super::outputs::check_writable(&outs)?;
-    let rows = run_plan(args, &plan)?;
+    // From here on a signal stops the sweep, which then writes the rows
+    // finished and exits with 128 + the signal.
+    let interrupt = super::interrupt::Interrupt::register()?;
+    let rows = run_plan_until(args, &plan, || interrupt.requested())?;
     let axes = plan.axes;
     std::fs::write(&args.out, csv(&axes, &rows))
         .map_err(|e| format!("--out {}: {e}", args.out.display()))?;
@@ -300,6 +317,17 @@ pub fn sweep(args: &SweepArgs) -> Result<(), String> {
         }?;
     }
     let failed = rows.iter().filter(|(_, r)| r.is_err()).count();
+    if let Some(sig) = interrupt.signal() {
+        super::interrupt::exit(
+            sig,
+            &format!(
+                "{} of {} runs finished ({failed} failed) -> {}",
+                rows.len(),
+                plan.samples.len(),
+                args.out.display()
+            ),
+        );
+    }
     eprintln!(
         "{} runs ({failed} failed) -> {}",
         rows.len(),

@@ -14,4 +14,4 @@ pub mod sweep;
 
 pub use family::{Family, Parametrisation};
 pub use objective::{evaluate, Evaluation, Objective, Term};
-pub use search::{minimize, Generation, SearchOptions, SearchResult};
+pub use search::{minimize, minimize_until, Generation, SearchOptions, SearchResult};

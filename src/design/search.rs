@@ -9,6 +9,9 @@
 //! same generations, bit for bit, on 1 or N threads. The covariance update
 //! is kept serial (`parallel_update(false)`): a parallel sum could be
 //! reduced in a different order.
+//!
+//! A search can be stopped from outside (a signal): it then ends after the
+//! generations completed, with their best.
 
 use cmaes::{CMAESOptions, DVector, TerminationReason};
 
@@ -57,9 +60,17 @@ pub struct SearchResult {
     pub best_f: f64,
     pub evals: usize,
     pub generations: usize,
-    /// Why it stopped (the crate's termination reasons).
+    /// Why it stopped (the crate's termination reasons, or `Interrupted`).
     pub stopped: Vec<String>,
+    /// `stop` asked it to end: the result is of the generations completed
+    /// before (none: the start point, `best_f` infinite).
+    pub interrupted: bool,
 }
+
+/// What the objective returns for the points of a generation that `stop`
+/// cut short: finite, as the crate requires, and never used (the
+/// generation is dropped).
+const CUT_SHORT: f64 = 1e30;
 
 /// Minimises `f` from `x0`, calling `on_generation` after each generation.
 /// `f` must return finite values (the crate stops at a non-finite one).
@@ -67,10 +78,28 @@ pub fn minimize<F>(
     f: F,
     x0: &[f64],
     opts: &SearchOptions,
+    on_generation: impl FnMut(&Generation),
+) -> Result<SearchResult, String>
+where
+    F: Fn(&[f64]) -> f64 + Sync,
+{
+    minimize_until(f, x0, opts, || false, on_generation)
+}
+
+/// [`minimize`] that ends early once `stop()` is true: the points not yet
+/// evaluated are skipped, the generation they belong to is dropped (some
+/// of its values are not the objective's), and the result is that of the
+/// generations completed.
+pub fn minimize_until<F, S>(
+    f: F,
+    x0: &[f64],
+    opts: &SearchOptions,
+    stop: S,
     mut on_generation: impl FnMut(&Generation),
 ) -> Result<SearchResult, String>
 where
     F: Fn(&[f64]) -> f64 + Sync,
+    S: Fn() -> bool + Sync,
 {
     let mut o = CMAESOptions::new(x0.to_vec(), opts.sigma)
         .seed(opts.seed)
@@ -80,14 +109,34 @@ where
     if let Some(p) = opts.population {
         o = o.population_size(p);
     }
-    let objective = |x: &DVector<f64>| f(x.as_slice());
+    let objective = |x: &DVector<f64>| {
+        if stop() {
+            CUT_SHORT
+        } else {
+            f(x.as_slice())
+        }
+    };
     let mut es = o
         .build(objective)
         .map_err(|e| format!("CMA-ES options: {e:?}"))?;
     let mut best_so_far = f64::INFINITY;
     let mut best_x = x0.to_vec();
+    let (mut generations, mut evals) = (0, 0);
+    let mut interrupted = false;
     let reasons: Vec<TerminationReason> = loop {
+        if stop() {
+            interrupted = true;
+            break Vec::new();
+        }
         let done = es.next_parallel();
+        // Set at any time during the generation, the flag is still set
+        // now: a generation with a cut-short value never counts.
+        if stop() {
+            interrupted = true;
+            break Vec::new();
+        }
+        generations = es.generation();
+        evals = es.function_evals();
         if let Some(b) = es.current_best_individual() {
             if b.value < best_so_far {
                 best_so_far = b.value;
@@ -107,11 +156,16 @@ where
             break d.reasons;
         }
     };
+    let mut stopped: Vec<String> = reasons.iter().map(|r| format!("{r:?}")).collect();
+    if interrupted {
+        stopped.push("Interrupted".into());
+    }
     Ok(SearchResult {
         best_x,
         best_f: best_so_far,
-        evals: es.function_evals(),
-        generations: es.generation(),
-        stopped: reasons.iter().map(|r| format!("{r:?}")).collect(),
+        evals,
+        generations,
+        stopped,
+        interrupted,
     })
 }
