@@ -6,7 +6,10 @@
 //!
 //! URL parameters: `?t=5.3` shows that instant and holds it (for stills
 //! and for the browser test); `?speed=0.1` overrides the playback speed the
-//! page was written with (1 = real time).
+//! page was written with (1 = real time). A speed outside [`SPEED_RANGE`]
+//! is brought to its nearer end, one that is not a positive number (0,
+//! negative, NaN, text) and a `t` that is not a number are ignored; either
+//! way a note on the page says so.
 
 use super::run::Row;
 use crate::physics::Params;
@@ -16,9 +19,15 @@ use crate::sim::Phase;
 /// the 1 ms grid of an 8 s run is thinned to every few ms.
 const MAX_FRAMES: usize = 4000;
 
+/// The playback speeds the page plays at (times real time): from 100
+/// times slower (an 8 s run in 13 minutes) to 100 times faster (an 8 s run
+/// in a tenth of a second, the frame rate's limit).
+pub const SPEED_RANGE: (f64, f64) = (0.01, 100.0);
+
 /// The page for `rows` of a run with parameters `p`, playing at `speed`
-/// times real time.
+/// times real time (brought into [`SPEED_RANGE`]).
 pub fn html(rows: &[Row], p: &Params, speed: f64) -> String {
+    let speed = speed.clamp(SPEED_RANGE.0, SPEED_RANGE.1);
     let grid: Vec<&Row> = rows.iter().filter(|r| r.event.is_none()).collect();
     let every = grid.len().div_ceil(MAX_FRAMES).max(1);
     let frames: Vec<&Row> = grid.iter().step_by(every).copied().collect();
@@ -40,7 +49,10 @@ pub fn html(rows: &[Row], p: &Params, speed: f64) -> String {
         col(&|r| r.outputs.y_com),
         col(&|r| f64::from(u8::from(r.outputs.phase == Phase::Flight))),
     );
-    TEMPLATE.replace("/*DATA*/", &data)
+    TEMPLATE
+        .replace("/*DATA*/", &data)
+        .replace("/*SPEED_MIN*/", &SPEED_RANGE.0.to_string())
+        .replace("/*SPEED_MAX*/", &SPEED_RANGE.1.to_string())
 }
 
 const TEMPLATE: &str = r##"<!DOCTYPE html>
@@ -50,7 +62,7 @@ body{font-family:sans-serif;margin:0;background:#fff}
 #bar{padding:6px 10px;font-size:14px}
 svg{display:block;width:100vw;height:calc(100vh - 40px)}
 </style></head><body>
-<div id="bar"><button id="play">pause</button> <span id="clock"></span></div>
+<div id="bar"><button id="play">pause</button> <span id="clock"></span> <span id="note" style="color:#b00000"></span></div>
 <svg id="view" xmlns="http://www.w3.org/2000/svg">
  <g id="world">
   <line id="ground" stroke="#555" stroke-width="0.004"/>
@@ -66,8 +78,34 @@ svg{display:block;width:100vw;height:calc(100vh - 40px)}
 "use strict";
 const D = /*DATA*/;
 const q = new URLSearchParams(location.search);
-const speed = q.has("speed") ? parseFloat(q.get("speed")) : D.speed;
-const fixed = q.has("t") ? parseFloat(q.get("t")) : null;
+const SPEED_MIN = /*SPEED_MIN*/, SPEED_MAX = /*SPEED_MAX*/;
+const notes = [];
+// Number(), not parseFloat(): "2x" is not a speed. textContent only: the
+// query is shown, never parsed as markup.
+function pickSpeed() {
+  if (!q.has("speed")) return D.speed;
+  const raw = q.get("speed"), v = Number(raw);
+  if (raw.trim() === "" || !Number.isFinite(v) || v <= 0) {
+    notes.push(`speed=${raw} ignored (not a positive number): playing at ${D.speed}`);
+    return D.speed;
+  }
+  const c = Math.min(SPEED_MAX, Math.max(SPEED_MIN, v));
+  if (c !== v) notes.push(`speed=${raw} brought to ${c} (speeds from ${SPEED_MIN} to ${SPEED_MAX})`);
+  return c;
+}
+function pickTime() {
+  if (!q.has("t")) return null;
+  const raw = q.get("t"), v = Number(raw);
+  if (raw.trim() === "" || !Number.isFinite(v)) {
+    notes.push(`t=${raw} ignored (not a number)`);
+    return null;
+  }
+  return v;
+}
+const speed = pickSpeed();
+const fixed = pickTime();
+document.getElementById("note").textContent = notes.join("; ");
+document.body.dataset.speed = speed;
 const n = D.t.length, R = D.R, T0 = D.t[0], T1 = D.t[n - 1];
 // A fixed camera over the whole run (x right, height up; the ground at 0,
 // the hoop centre at y + R), so that motion shows as motion.

@@ -60,7 +60,8 @@ pub struct SimulateArgs {
     /// any browser; `?t=5.3` in the URL shows one instant).
     #[arg(long, value_name = "FILE")]
     pub animate: Option<PathBuf>,
-    /// Playback speed of the animation: 1 real time, 0.1 ten times slower.
+    /// Playback speed of the animation: 1 real time, 0.1 ten times slower
+    /// (0.01 to 100).
     #[arg(long, default_value_t = 1.0)]
     pub animate_speed: f64,
 }
@@ -222,9 +223,10 @@ pub fn base_config(
 
 pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
     let cfg = config_from(args)?;
-    if args.animate.is_some() && !(args.animate_speed.is_finite() && args.animate_speed > 0.0) {
+    let (lo, hi) = animate::SPEED_RANGE;
+    if args.animate.is_some() && !(lo..=hi).contains(&args.animate_speed) {
         return Err(format!(
-            "--animate-speed: must be positive, got {}",
+            "--animate-speed: must be within [{lo}, {hi}], got {}",
             args.animate_speed
         ));
     }

@@ -4,6 +4,7 @@ jump, taken with the page's `?t=` parameter, show the hoop in different
 places and are different pictures."""
 
 import pathlib
+import re
 import shutil
 import subprocess
 
@@ -78,3 +79,47 @@ def test_animation_plays_in_a_browser_and_the_hoop_moves(page, tmp_path):
     (xa, ya), (xb, yb) = hoop_centroid(a), hoop_centroid(b)
     assert xb - xa > 100, f"the hoop moved right: {xa:.0f} -> {xb:.0f} px"
     assert ya - yb > 5, f"the hoop is higher in flight: {ya:.0f} -> {yb:.0f} px"
+
+
+def dom(page, query, profile):
+    """The page's DOM after its script ran, for the URL query `query`."""
+    r = subprocess.run(
+        [
+            chromium(),
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            f"--user-data-dir={profile}",
+            "--virtual-time-budget=1000",
+            "--dump-dom",
+            f"{page.as_uri()}?{query}",
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    return r.stdout
+
+
+def test_an_invalid_speed_in_the_url_is_ignored_or_clamped_with_a_note(page, tmp_path):
+    """Red team: `?speed=` was used as given (0, negative, NaN, huge). The
+    page plays at a speed within its range and says what it did with an
+    invalid one; a valid one is used as is, without a note. The page was
+    written at speed 0.25."""
+    cases = {
+        "speed=0.5": ("0.5", False),
+        "speed=0": ("0.25", True),
+        "speed=-1": ("0.25", True),
+        "speed=NaN": ("0.25", True),
+        "speed=abc": ("0.25", True),
+        "speed=1e9": ("100", True),
+        "speed=1e-9": ("0.01", True),
+    }
+    for query, (speed, noted) in cases.items():
+        html = dom(page, f"t=1&{query}", tmp_path / "prof")
+        clock = re.search(r'id="clock"[^>]*>([^<]*)<', html)
+        assert clock is not None and f"(x {speed} real time)" in clock.group(1), (query, clock and clock.group(1))
+        note = re.search(r'id="note"[^>]*>([^<]*)<', html)
+        shown = note is not None and note.group(1).strip() != ""
+        assert shown == noted, (query, note and note.group(1))
