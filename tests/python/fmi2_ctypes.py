@@ -51,6 +51,7 @@ class Binary:
             "fmi2SetReal": (C.c_int, [vp, vr_p, sz, real_p]),
             "fmi2GetInteger": (C.c_int, [vp, vr_p, sz, int_p]),
             "fmi2SetInteger": (C.c_int, [vp, vr_p, sz, int_p]),
+            "fmi2SetString": (C.c_int, [vp, vr_p, sz, C.POINTER(C.c_char_p)]),
             "fmi2GetBoolean": (C.c_int, [vp, vr_p, sz, int_p]),
             "fmi2DoStep": (C.c_int, [vp, C.c_double, C.c_double, C.c_int]),
             "fmi2CancelStep": (C.c_int, [vp]),

@@ -52,3 +52,52 @@ def test_best_profile_replays_through_the_fmu(fmu_path, tmp_path):
     assert int(r["jumps"][-1]) == best["jumps"] and int(r["landings"][-1]) == best["landings"]
     assert abs(r["liftoff_time"][-1] - best["liftoff_time"]) < 1e-9
     assert abs(r["landing_time"][-1] - best["landing_time"]) < 1e-9
+
+
+# Run in a child process: a regression would hang inside the FMU, where no
+# Python timeout reaches.
+CHILD = r"""
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import ctypes as C
+from fmi2_ctypes import Binary, fmi2OK, ints, vrs
+from fmpy import read_model_description
+md = read_model_description(sys.argv[3])
+vr = {v.name: v.valueReference for v in md.modelVariables}
+b = Binary(sys.argv[2])
+out = []
+for path in sys.argv[4:]:
+    c = b.instantiate(md.guid.encode())
+    assert b.fmi2SetInteger(c, vrs(vr["reference"]), 1, ints(3)) == fmi2OK
+    s = (C.c_char_p * 1)(path.encode())
+    assert b.fmi2SetString(c, vrs(vr["reference_file"]), 1, s) == fmi2OK
+    assert b.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == fmi2OK
+    assert b.fmi2EnterInitializationMode(c) == fmi2OK
+    status = b.fmi2ExitInitializationMode(c)
+    out.append([path, status, b.errors()[-1][4] if b.errors() else ""])
+    b.fmi2FreeInstance(c)
+print(json.dumps(out))
+"""
+
+
+def test_a_reference_file_that_is_not_a_regular_file_is_an_error_not_a_hang(unpacked, fmu_path, tmp_path):
+    """Red team: `reference_file` naming a FIFO blocked
+    fmi2ExitInitializationMode forever, /dev/zero read forever. Each is
+    fmi2Error at once, with a log message naming the file."""
+    import os
+    import pathlib
+    import sys
+
+    _, so = unpacked
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    r = subprocess.run(
+        [sys.executable, "-c", CHILD, str(pathlib.Path(__file__).parent), str(so), fmu_path, str(fifo), "/dev/zero"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    for path, status, message in json.loads(r.stdout):
+        assert status == 3, (path, status)  # fmi2Error
+        assert path in message and "not a regular file" in message, message
