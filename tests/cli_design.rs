@@ -421,7 +421,7 @@ fn a_failing_run_is_an_error_row_and_the_sweep_goes_on() {
     assert_eq!(rs.len(), 4);
     for r in &rs {
         let failed = !r[col("error")].is_empty();
-        assert_eq!(failed, r[col("m_p")] == "0.000000001", "{r:?}");
+        assert_eq!(failed, num(&r[col("m_p")]) == 1e-9, "{r:?}");
         assert_eq!(r[col("end_time")].is_empty(), failed, "{r:?}");
     }
 }
