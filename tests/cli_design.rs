@@ -27,11 +27,21 @@ fn rows(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(p).unwrap();
     let mut l = text.lines();
     let h = l.next().unwrap().split(',').map(String::from).collect();
-    (
-        h,
-        l.map(|r| r.split(',').map(String::from).collect())
-            .collect(),
-    )
+    (h, l.map(cells).collect())
+}
+
+/// The cells of a CSV line; a quoted cell (an error message) may hold commas.
+fn cells(line: &str) -> Vec<String> {
+    let (mut out, mut cur, mut quoted) = (Vec::new(), String::new(), false);
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut cur)),
+            _ => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
 }
 
 /// The sweep's figures, recomputed here from a `simulate` summary JSON.
@@ -57,7 +67,11 @@ fn figures_of(s: &serde_json::Value) -> Vec<(&'static str, Option<f64>)> {
                 .first()
                 .and_then(|f| f["distance_body_lengths"].as_f64()),
         ),
-        ("total_distance_body_lengths", Some(dists.iter().sum())),
+        // Missing without a landed flight.
+        (
+            "total_distance_body_lengths",
+            dists.iter().copied().reduce(|a, b| a + b),
+        ),
         ("end_time", f("end_time")),
     ]
 }
@@ -203,6 +217,11 @@ fn optimized_reference_replays_to_the_same_flights() {
             .count(),
         4
     );
+    // The run flies: its score is the objective, in the log and the summary.
+    let last = last_row(&dir.join("convergence.csv"));
+    let score = s["score"].as_f64().unwrap();
+    assert_eq!(num(&last["best_so_far_score"]).to_bits(), score.to_bits());
+    assert_eq!(score, s["value_body_lengths"].as_f64().unwrap());
 }
 
 /// Red team: a sweep of 1e6 × 1e6 runs planned all its rows before the
@@ -273,4 +292,444 @@ fn a_many_knot_search_runs_to_its_end() {
         dir.path().to_str().unwrap(),
     ]);
     assert!(dir.path().join("summary.json").exists());
+}
+
+/// Runs `wheelbot` without requiring success.
+fn wheelbot_any(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Asserts that `args` exit 2 before writing `out`, with a message that
+/// contains every one of `needles`.
+fn refused(args: &[&str], out: &Path, needles: &[&str]) {
+    let o = wheelbot_any(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{err}` lacks `{n}`");
+    }
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert!(!out.exists(), "{args:?} wrote {}", out.display());
+}
+
+/// Red team: `--vary mu=... --vary mu=...` was accepted (the second
+/// silently won); so was a `--set` of a varied parameter.
+#[test]
+fn a_parameter_varied_twice_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    let o = out.to_str().unwrap();
+    refused(
+        &[
+            "sweep",
+            "--vary",
+            "mu=0.2:0.4:2",
+            "--vary",
+            "mu=0.5:0.6:2",
+            "--out",
+            o,
+        ],
+        &out,
+        &["--vary", "mu", "more than once"],
+    );
+    refused(
+        &[
+            "sweep",
+            "--vary",
+            "mu=0.2:0.4:2",
+            "--set",
+            "mu=0.5",
+            "--out",
+            o,
+        ],
+        &out,
+        &["--set mu", "--vary"],
+    );
+}
+
+/// Red team: an LHS over an Integer parameter aborted the sweep, an
+/// out-of-range grid aborted it, with messages about `--set`; a
+/// non-integer grid value of an Integer parameter became an error row.
+/// Anything the arguments decide is refused before any run (exit 2, the
+/// argument named); a Latin hypercube never samples an Integer parameter.
+#[test]
+fn sweep_arguments_that_cannot_apply_are_refused_before_any_run() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    let o = out.to_str().unwrap();
+    let cases: [(&[&str], &str); 7] = [
+        (
+            &["--vary", "contact_model=0:1", "--lhs", "4"],
+            "--vary contact_model=0:1",
+        ),
+        (
+            &[
+                "--vary",
+                "mu=0.2:1",
+                "--vary",
+                "max_steps=10:1000",
+                "--lhs",
+                "4",
+            ],
+            "--vary max_steps=10:1000",
+        ),
+        (&["--vary", "mu=-1:1:3"], "--vary mu=-1:1:3"),
+        (&["--vary", "e_n=0.5:1.5:3"], "--vary e_n=0.5:1.5:3"),
+        (
+            &["--vary", "contact_model=0:1:3"],
+            "--vary contact_model=0:1:3",
+        ),
+        (
+            &["--vary", "control_mode=0:5:6"],
+            "--vary control_mode=0:5:6",
+        ),
+        // l_p must stay below R (0.076 m): the last grid value is not.
+        (&["--vary", "l_p=0.05:0.1:3"], "--vary l_p=0.05:0.1:3"),
+    ];
+    for (extra, needle) in cases {
+        let mut a = vec!["sweep", "--out", o];
+        a.extend_from_slice(extra);
+        refused(&a, &out, &[needle]);
+    }
+}
+
+/// A run that fails for physics reasons (here the step size underflows:
+/// k_p = 1e3 on a 1e-9 kg pendulum is too stiff) is a row with an error;
+/// the other rows are run and the sweep succeeds.
+#[test]
+fn a_failing_run_is_an_error_row_and_the_sweep_goes_on() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    wheelbot(&[
+        "sweep",
+        "--vary",
+        "m_p=1e-9:0.12:2",
+        "--vary",
+        "mu=0.4:0.8:2",
+        "--set",
+        "k_p=1e3",
+        "--t-end",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (h, rs) = rows(&out);
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    assert_eq!(rs.len(), 4);
+    for r in &rs {
+        let failed = !r[col("error")].is_empty();
+        assert_eq!(failed, num(&r[col("m_p")]) == 1e-9, "{r:?}");
+        assert_eq!(r[col("end_time")].is_empty(), failed, "{r:?}");
+    }
+}
+
+/// The last line of a CSV as a map from the header's names.
+fn last_row(p: &Path) -> std::collections::HashMap<String, String> {
+    let (h, rs) = rows(p);
+    h.into_iter().zip(rs.last().unwrap().clone()).collect()
+}
+
+fn num(s: &str) -> f64 {
+    s.parse().unwrap()
+}
+
+/// Red team: `--generations 0` ran one generation. It is refused.
+#[test]
+fn zero_generations_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    refused(
+        &[
+            "optimize",
+            "--generations",
+            "0",
+            "--out-dir",
+            dir.to_str().unwrap(),
+        ],
+        &dir,
+        &["--generations"],
+    );
+}
+
+/// Red team: the baseline (the paper's vertical jump) ignored
+/// `--psi-dot-max`, so the improvement was against a reference that broke
+/// the limit. The baseline is the paper's profile under the same limit:
+/// what `simulate` gives for the vertical jump clamped to ±100 rad/s.
+#[test]
+fn the_baseline_obeys_the_speed_limit() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    wheelbot(&[
+        "optimize",
+        "--psi-dot-max",
+        "100",
+        "--generations",
+        "1",
+        "--population",
+        "4",
+        "--out-dir",
+        dir.to_str().unwrap(),
+    ]);
+    let s = json(&dir.join("summary.json"));
+    // The paper's vertical jump (-2t to 5 s, -40 to 5.2 s, then 200 rad/s)
+    // with every value clamped to the limit.
+    let clamped = d.path().join("clamped.csv");
+    std::fs::write(&clamped, "0,0\n5,-10\n5,-40\n5.2,-40\n5.2,100\n").unwrap();
+    let sum = d.path().join("c.json");
+    wheelbot(&[
+        "simulate",
+        "--reference-file",
+        clamped.to_str().unwrap(),
+        "--out",
+        d.path().join("c.csv").to_str().unwrap(),
+        "--summary-json",
+        sum.to_str().unwrap(),
+    ]);
+    let want = json(&sum)["apex_body_lengths"].as_f64().unwrap();
+    let base = s["paper_vertical_value_body_lengths"].as_f64().unwrap();
+    assert!(
+        (base - want).abs() <= 1e-9 * want,
+        "baseline {base}, clamped profile {want}"
+    );
+    let value = s["value_body_lengths"].as_f64().unwrap();
+    let imp = s["improvement_body_lengths"].as_f64().unwrap();
+    assert!(
+        (imp - (value - base)).abs() < 1e-12,
+        "{imp} vs {value} - {base}"
+    );
+}
+
+/// Red team: convergence.csv's best values included the box penalty (and
+/// the no-lift-off surrogate), the summary's did not. Both report the same
+/// score, named in the header; without a lift-off the objective's value
+/// and every flight figure are null, never a 0 that reads like a result.
+#[test]
+fn the_log_and_the_summary_report_the_same_best_and_a_run_without_flight_has_no_value() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    // A motor this weak never lifts the robot off.
+    wheelbot(&[
+        "optimize",
+        "--set",
+        "tau_max=0.001",
+        "--generations",
+        "2",
+        "--population",
+        "4",
+        "--t-end",
+        "6",
+        "--out-dir",
+        dir.to_str().unwrap(),
+    ]);
+    let s = json(&dir.join("summary.json"));
+    let last = last_row(&dir.join("convergence.csv"));
+    let score = s["score"].as_f64().unwrap();
+    assert_eq!(num(&last["best_so_far_score"]).to_bits(), score.to_bits());
+    assert!(
+        (-1.0..=0.0).contains(&score),
+        "the lift-off surrogate: {score}"
+    );
+    assert!(s["best_run"]["liftoff_time"].is_null());
+    for k in [
+        "value_body_lengths",
+        "paper_vertical_value_body_lengths",
+        "improvement_body_lengths",
+        "improvement_ratio",
+    ] {
+        assert!(s[k].is_null(), "{k} = {}", s[k]);
+    }
+}
+
+/// Red team: a run without a landed flight reported 0 for its total
+/// distance, like a real 0. Its flight figures are empty cells.
+#[test]
+fn a_sweep_row_without_flight_has_empty_flight_figures() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    wheelbot(&[
+        "sweep",
+        "--vary",
+        "tau_max=0.001:0.002:2",
+        "--t-end",
+        "6",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (h, rs) = rows(&out);
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    for r in &rs {
+        assert_eq!(r[col("jumps")], "0", "{r:?}");
+        for f in [
+            "apex_body_lengths",
+            "max_apex_body_lengths",
+            "first_distance_body_lengths",
+            "total_distance_body_lengths",
+        ] {
+            assert_eq!(r[col(f)], "", "{f} of a run without flight: {r:?}");
+        }
+    }
+}
+
+/// Red team: with one output path unusable (best.html a directory), the
+/// other outputs were written and that one not. Every output path is
+/// checked before the work starts: exit 2 naming it, nothing written.
+#[test]
+fn an_unusable_output_path_is_refused_before_anything_is_written() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    std::fs::create_dir_all(dir.join("best.html")).unwrap();
+    let o = wheelbot_any(&[
+        "optimize",
+        "--generations",
+        "1",
+        "--population",
+        "4",
+        "--out-dir",
+        dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("best.html"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, ["best.html"], "written despite the refusal");
+
+    // sweep: the plot's path is a directory; simulate: the animation's,
+    // and a plot under a regular file.
+    let out = d.path().join("s.csv");
+    let o = out.to_str().unwrap();
+    let plotdir = d.path().join("plot.svg");
+    std::fs::create_dir_all(&plotdir).unwrap();
+    let p = plotdir.to_str().unwrap();
+    let file = d.path().join("file");
+    std::fs::write(&file, "").unwrap();
+    let under = file.join("x.svg");
+    let u = under.to_str().unwrap();
+    refused(
+        &["sweep", "--vary", "mu=0.3:0.9:2", "--out", o, "--plot", p],
+        &out,
+        &[p],
+    );
+    refused(&["simulate", "--out", o, "--animate", p], &out, &[p]);
+    refused(&["simulate", "--out", o, "--plot", u], &out, &[u]);
+    refused(&["simulate", "--out", p], &out, &[p]);
+}
+
+/// Starts `wheelbot args`, sends it `sig` after `after`, and waits at most
+/// a minute for it to end (killing it if it does not).
+fn interrupted(args: &[&str], sig: i32, after: std::time::Duration) -> std::process::Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(after);
+    // SAFETY: a signal to our own child, which has not been waited for.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(std::time::Duration::from_secs(60)) {
+        Ok(o) => o.unwrap(),
+        Err(_) => {
+            // SAFETY: as above; the child did not end on its own.
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+            panic!("wheelbot {args:?} did not end within 60 s of the signal");
+        }
+    }
+}
+
+/// Red team: Ctrl-C during a sweep wrote nothing. The rows finished are
+/// written, the exit status is 128 + SIGINT, and the message says so.
+#[test]
+fn an_interrupted_sweep_writes_the_rows_it_finished() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    // 10 000 runs on one thread: far more than a second and a half.
+    let o = interrupted(
+        &[
+            "sweep",
+            "--vary",
+            "mu=0.2:1.0:100",
+            "--vary",
+            "e_n=0:1:100",
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        libc::SIGINT,
+        std::time::Duration::from_millis(1500),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("SIGINT"), "{err}");
+    let (h, rs) = rows(&out);
+    assert_eq!(&h[..2], ["mu", "e_n"]);
+    assert!(!rs.is_empty() && rs.len() < 10_000, "{} rows", rs.len());
+    let col = h.iter().position(|c| c == "end_time").unwrap();
+    for r in &rs {
+        assert_eq!(r.len(), h.len());
+        assert_eq!(num(&r[col]), 8.0, "a finished run: {r:?}");
+    }
+}
+
+/// Red team: Ctrl-C during optimize wrote nothing. SIGTERM stops the
+/// search; the best so far, its files and the convergence log are
+/// written, and the exit status is 128 + SIGTERM.
+#[test]
+fn an_interrupted_search_writes_its_best_so_far() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    // A 30-knot table, all the way to 8 s: minutes of generations.
+    let o = interrupted(
+        &[
+            "optimize",
+            "--objective",
+            "total-distance",
+            "--family",
+            "knots",
+            "--knots",
+            "30",
+            "--generations",
+            "100000",
+            "--population",
+            "8",
+            "--threads",
+            "1",
+            "--out-dir",
+            dir.to_str().unwrap(),
+        ],
+        libc::SIGTERM,
+        std::time::Duration::from_millis(2500),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(143), "{err}");
+    assert!(err.contains("SIGTERM"), "{err}");
+    let s = json(&dir.join("summary.json"));
+    assert_eq!(s["interrupted"], "SIGTERM");
+    let (_, log) = rows(&dir.join("convergence.csv"));
+    assert!(!log.is_empty(), "generations were done before the signal");
+    assert_eq!(s["generations"].as_u64().unwrap() as usize, log.len());
+    let last = last_row(&dir.join("convergence.csv"));
+    assert_eq!(
+        num(&last["best_so_far_score"]).to_bits(),
+        s["score"].as_f64().unwrap().to_bits()
+    );
+    for f in [
+        "best_reference.csv",
+        "best_run.csv",
+        "best.svg",
+        "best.html",
+    ] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
 }

@@ -5,7 +5,10 @@
 pub mod animate;
 pub mod compare;
 #[cfg(feature = "design")]
+pub mod interrupt;
+#[cfg(feature = "design")]
 pub mod optimize;
+pub mod outputs;
 pub mod plot;
 pub mod run;
 pub mod simulate;

@@ -1,6 +1,6 @@
 //! `wheelbot simulate`: run a reference profile, write CSV, SVG and summary.
 
-use super::{animate, plot, run};
+use super::{animate, outputs, plot, run};
 use crate::control::{ControlMode, Profile, Reference, Table};
 use crate::physics::Params;
 use crate::sim::{Config, ContactModel};
@@ -60,13 +60,61 @@ pub struct SimulateArgs {
     /// any browser; `?t=5.3` in the URL shows one instant).
     #[arg(long, value_name = "FILE")]
     pub animate: Option<PathBuf>,
-    /// Playback speed of the animation: 1 real time, 0.1 ten times slower.
+    /// Playback speed of the animation: 1 real time, 0.1 ten times slower
+    /// (0.01 to 100).
     #[arg(long, default_value_t = 1.0)]
     pub animate_speed: f64,
 }
 
 /// The Integer settings `--set` accepts besides the Real parameters.
 const INTEGERS: [&str; 4] = ["contact_model", "control_mode", "reference", "max_steps"];
+
+/// What a `--set NAME` takes, as the FMU declares it (its `min`/`max`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Declared {
+    Real {
+        min: f64,
+        max: f64,
+    },
+    /// An Integer or an Enumeration's codes, `min..=max`.
+    Integer {
+        min: i64,
+        max: i64,
+    },
+}
+
+/// The declared type and range of a `--set` name (`None`: unknown).
+pub fn declared(name: &str) -> Option<Declared> {
+    use crate::sim::config::{H_MAX_RANGE, MAX_STEPS_RANGE, RTOL_RANGE};
+    let int = |min: i64, max: i64| Some(Declared::Integer { min, max });
+    let real = |r: crate::physics::params::Range| {
+        Some(Declared::Real {
+            min: r.min,
+            max: r.max,
+        })
+    };
+    match name {
+        "contact_model" => int(0, 1),
+        "control_mode" => int(0, 2),
+        "reference" => int(1, 2),
+        "max_steps" => int(MAX_STEPS_RANGE.0 as i64, MAX_STEPS_RANGE.1 as i64),
+        "rtol" => real(RTOL_RANGE),
+        "h_max" => real(H_MAX_RANGE),
+        _ => crate::physics::params::RANGES
+            .iter()
+            .find(|r| r.name == name)
+            .and_then(|&r| real(r)),
+    }
+}
+
+/// Every name `--set` takes, for messages.
+pub fn known_names() -> String {
+    format!(
+        "{}, rtol, h_max, {}",
+        Params::NAMES.join(", "),
+        INTEGERS.join(", ")
+    )
+}
 
 /// Applies `NAME=VALUE` settings to a configuration; names the bad one.
 /// `reference` is refused when `table_given` (a reference file decides).
@@ -134,9 +182,8 @@ pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
             }
             _ => {
                 return Err(format!(
-                    "--set: unknown parameter `{name}`; known: {}, rtol, h_max, {}",
-                    Params::NAMES.join(", "),
-                    INTEGERS.join(", ")
+                    "--set: unknown parameter `{name}`; known: {}",
+                    known_names()
                 ))
             }
         }
@@ -145,33 +192,65 @@ pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
 }
 
 pub fn config_from(args: &SimulateArgs) -> Result<Config, String> {
-    let reference = match &args.reference_file {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("--reference-file {}: {e}", path.display()))?;
-            let table = Table::parse_csv(&text)
-                .map_err(|e| format!("--reference-file {}: {e}", path.display()))?;
-            Reference::Table(table)
-        }
-        None => Reference::Profile(match args.reference {
-            ReferenceArg::VerticalJump => Profile::VerticalJump,
-            ReferenceArg::HorizontalJump => Profile::HorizontalJump,
-        }),
-    };
-    let mut cfg = Config {
-        reference,
-        control: ControlMode::Proportional,
-        ..Config::default()
-    };
+    let mut cfg = base_config(args.reference, args.reference_file.as_deref())?;
     apply_sets(&mut cfg, &args.set, args.reference_file.is_some())?;
     Ok(cfg)
 }
 
+/// The configuration of `simulate` before any `--set`: the reference (a
+/// file is read here) and the paper's proportional controller.
+pub fn base_config(
+    reference: ReferenceArg,
+    reference_file: Option<&std::path::Path>,
+) -> Result<Config, String> {
+    let reference = match reference_file {
+        Some(path) => {
+            let table = Table::read_file(path)
+                .map_err(|e| format!("--reference-file {}: {e}", path.display()))?;
+            Reference::Table(table)
+        }
+        None => Reference::Profile(match reference {
+            ReferenceArg::VerticalJump => Profile::VerticalJump,
+            ReferenceArg::HorizontalJump => Profile::HorizontalJump,
+        }),
+    };
+    Ok(Config {
+        reference,
+        control: ControlMode::Proportional,
+        ..Config::default()
+    })
+}
+
 pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
     let cfg = config_from(args)?;
+    let (lo, hi) = animate::SPEED_RANGE;
+    if args.animate.is_some() && !(lo..=hi).contains(&args.animate_speed) {
+        return Err(format!(
+            "--animate-speed: must be within [{lo}, {hi}], got {}",
+            args.animate_speed
+        ));
+    }
+    // Every output path before the run: all are written or none.
+    let jumps = args.plot.as_deref().map(jumps_path);
+    let summary = match args.summary_json.as_deref() {
+        Some("-") | None => None,
+        Some(f) => Some(PathBuf::from(f)),
+    };
+    let mut outs = vec![("--out", args.out.as_path())];
+    outs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
+    outs.extend(jumps.as_deref().map(|p| ("--plot", p)));
+    outs.extend(args.animate.as_deref().map(|p| ("--animate", p)));
+    outs.extend(summary.as_deref().map(|p| ("--summary-json", p)));
+    let made = outputs::check_writable(&outs)?;
     let r = cfg.params.r;
     let params = cfg.params;
-    let result = run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string())?;
+    let result = match run::run(cfg, args.dt, args.t_end) {
+        Ok(r) => r,
+        Err(e) => {
+            made.undo();
+            return Err(e.to_string());
+        }
+    };
     let io = |p: &std::path::Path, e: std::io::Error| format!("{}: {e}", p.display());
 
     let mut csv = String::with_capacity(result.rows.len() * 400);
@@ -192,12 +271,6 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
         }
     }
     if let Some(p) = &args.animate {
-        if !(args.animate_speed.is_finite() && args.animate_speed > 0.0) {
-            return Err(format!(
-                "--animate-speed: must be positive, got {}",
-                args.animate_speed
-            ));
-        }
         create_parent(p)?;
         let page = animate::html(&result.rows, &params, args.animate_speed);
         std::fs::write(p, page).map_err(|e| io(p, e))?;
