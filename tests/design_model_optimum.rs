@@ -30,7 +30,10 @@ fn first_apex(speed: f64) -> f64 {
         ..Config::default()
     };
     let obj = Objective::parse("first-apex").unwrap();
-    evaluate(cfg, &obj, 1e-3, 8.0).unwrap().value
+    evaluate(cfg, &obj, 1e-3, 8.0)
+        .unwrap()
+        .value
+        .expect("every jump speed from 40 to 200 rad/s lifts off")
 }
 
 /// Golden-section search for the maximum of `f` on `[a, b]`.
