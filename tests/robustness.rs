@@ -192,3 +192,22 @@ fn compare_refuses_rows_it_cannot_reach_and_counts_those_after_the_end() {
     let c = compare(paper, &[row(1.0), row(5.0), row(7.0)]).unwrap();
     assert_eq!((c.rows, c.rows_not_compared), (2, 1));
 }
+
+#[test]
+fn a_breakpoint_a_hair_after_the_start_is_stepped_over() {
+    // Rows 1e-300 s apart: the starting step size once underflowed to 0
+    // and every step went nowhere until the budget ran out.
+    use wheelbot::control::{Reference, Table};
+    for dt in [1e-300, 1e-250, 1e-200] {
+        let table = Table::new(vec![(0.0, 0.0), (dt, 100.0)]).unwrap();
+        let cfg = Config {
+            reference: Reference::Table(table),
+            ..Config::default()
+        };
+        let mut st = Stepper::new(cfg).unwrap();
+        let a = st.advance(0.01).unwrap();
+        assert!(a.complete, "rows {dt} s apart: {a:?}");
+        assert_eq!(st.time(), 0.01);
+        assert!(st.stats().accepted < 10_000, "{:?}", st.stats());
+    }
+}

@@ -209,7 +209,15 @@ pub fn initial_step<const N: usize, F: Rhs<N>>(
     } else {
         (0.01 / d1.max(d2)).powf(0.2)
     };
-    (100.0 * h0).min(h1).min(hmax)
+    // Where the slope changes so fast over h0 that d2 overflows (a
+    // reference table with rows 1e-300 s apart), h1 is 0: a step of h0 is
+    // still one the controller can judge, and 0 is none.
+    let h = (100.0 * h0).min(h1).min(hmax);
+    if h > 0.0 {
+        h
+    } else {
+        h0
+    }
 }
 
 #[cfg(test)]
