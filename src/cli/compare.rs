@@ -15,7 +15,9 @@ use std::path::{Path, PathBuf};
 #[derive(Args, Debug)]
 pub struct CompareArgs {
     /// The HIL run's CSV (`hil-run --csv`): a header naming at least
-    /// `time`, `psi_dot`, `I_q` and `phase`.
+    /// `time`, `psi_dot`, `I_q`, `phase` and `psi_dot_target` (which must
+    /// be the reference simulated here: a run of another reference is
+    /// refused).
     #[arg(long, value_name = "FILE")]
     pub hil: PathBuf,
     /// The reference the HIL run followed.
@@ -23,7 +25,8 @@ pub struct CompareArgs {
     pub reference: ReferenceArg,
     /// A parameter of the simulation, as for `simulate` (the driver's
     /// limits as the host wrote them, e.g. `--set vel_limit=521553`);
-    /// `control_mode` defaults to 2. Repeatable.
+    /// `control_mode` defaults to 2. Repeatable, once per name; not
+    /// `reference` (that is `--reference`).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
     /// SVG: psi_dot and I_q of both runs, and their differences.
@@ -43,9 +46,27 @@ pub struct HilRow {
     pub phase: i32,
 }
 
+/// One `psi_dot_target` cell of the CSV and where it is, for the check
+/// that the run followed the reference the simulation follows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SetPointCell {
+    /// The file's line (1-based, as an editor counts).
+    pub line: usize,
+    pub time: f64,
+    pub psi_dot_target: f64,
+}
+
+/// A HIL run's CSV: its rows (one per time) and every `psi_dot_target`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HilCsv {
+    pub rows: Vec<HilRow>,
+    pub set_points: Vec<SetPointCell>,
+}
+
 /// Reads the CSV by its header's names (any column order; extra columns
-/// are ignored).
-pub fn parse_hil_csv(text: &str) -> Result<Vec<HilRow>, String> {
+/// are ignored). Every value must be a finite number and `phase` one of
+/// the interface's codes (0, 1, 2).
+pub fn read_hil_csv(text: &str) -> Result<HilCsv, String> {
     let mut lines = text
         .lines()
         .enumerate()
@@ -59,7 +80,9 @@ pub fn parse_hil_csv(text: &str) -> Result<Vec<HilRow>, String> {
             .ok_or_else(|| format!("the header has no `{n}` column"))
     };
     let (ct, cv, ci, cp) = (col("time")?, col("psi_dot")?, col("I_q")?, col("phase")?);
+    let cr = col("psi_dot_target")?;
     let mut rows: Vec<HilRow> = Vec::new();
+    let mut set_points = Vec::new();
     for (i, line) in lines {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         let num = |c: usize| -> Result<f64, String> {
@@ -71,12 +94,27 @@ pub fn parse_hil_csv(text: &str) -> Result<Vec<HilRow>, String> {
                 .filter(|v| v.is_finite())
                 .ok_or_else(|| format!("line {}: `{s}` is not a finite number", i + 1))
         };
+        let phase = num(cp)?;
+        // The phase is a code, not a measurement: 2.5 or 7 is no phase
+        // (and `as i32` would have read 2.5 as a flight).
+        if ![0.0, 1.0, 2.0].contains(&phase) {
+            return Err(format!(
+                "line {}: phase `{}` must be 0 (rolling), 1 (slipping) or 2 (flight)",
+                i + 1,
+                f[cp]
+            ));
+        }
         let row = HilRow {
             time: num(ct)?,
             psi_dot: num(cv)?,
             i_q: num(ci)?,
-            phase: num(cp)? as i32,
+            phase: phase as i32,
         };
+        set_points.push(SetPointCell {
+            line: i + 1,
+            time: row.time,
+            psi_dot_target: num(cr)?,
+        });
         match rows.last() {
             Some(r) if row.time < r.time => {
                 return Err(format!("line {}: time goes back", i + 1));
@@ -90,7 +128,59 @@ pub fn parse_hil_csv(text: &str) -> Result<Vec<HilRow>, String> {
     if rows.is_empty() {
         return Err("no rows".into());
     }
-    Ok(rows)
+    Ok(HilCsv { rows, set_points })
+}
+
+/// The rows of [`read_hil_csv`].
+pub fn parse_hil_csv(text: &str) -> Result<Vec<HilRow>, String> {
+    read_hil_csv(text).map(|c| c.rows)
+}
+
+/// The `psi_dot_target` the simulation reports at `t` (`Outputs`: the
+/// reference the controller tracks at that instant; 0 in torque mode).
+pub fn simulated_set_point(cfg: &Config, t: f64) -> f64 {
+    match cfg.control {
+        ControlMode::Proportional | ControlMode::Velocity => cfg.reference.value(t, 0.0),
+        ControlMode::Torque | ControlMode::Relative => 0.0,
+    }
+}
+
+/// How far a HIL run's `psi_dot_target` may be from the simulated
+/// reference `r` and still be the same set-point: it crosses the wire as
+/// an f32 (ticks/s), and rounding to the nearest f32 moves it by at most
+/// half an ulp, 2⁻²⁴ of the value; its conversions between rad/s and
+/// ticks/s in f64 add a few f64 roundings (2⁻⁵³ of it each; four
+/// allowed). A set-point of another reference, or one step late, is
+/// orders of magnitude further (the vertical jump's ramp moves 2⁻⁹ of its
+/// value per millisecond at 1 s).
+pub fn set_point_tolerance(r: f64) -> f64 {
+    r.abs() * (2f64.powi(-24) + 4.0 * 2f64.powi(-53))
+}
+
+/// Refuses a CSV whose `psi_dot_target` is not the simulated reference's
+/// set-point at its time, naming the first line where it differs: a run
+/// of another reference (or control mode) compared with this simulation
+/// would show differences that are no measurement of anything.
+pub fn check_set_points(cfg: &Config, cells: &[SetPointCell]) -> Result<(), String> {
+    for c in cells {
+        let want = simulated_set_point(cfg, c.time);
+        let d = (c.psi_dot_target - want).abs();
+        if !(d <= set_point_tolerance(want)) {
+            return Err(format!(
+                "line {}: psi_dot_target {} at t = {} s is not the simulated set-point {} \
+                 (the simulation's reference, control_mode {}; they differ by {d:e}, more than \
+                 the f32 precision of the wire): the run followed another reference or control mode",
+                c.line,
+                c.psi_dot_target,
+                c.time,
+                want,
+                cfg.control
+                    .code()
+                    .map_or("none".to_string(), |c| c.to_string()),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Both runs at one of the HIL run's times.
@@ -286,6 +376,25 @@ pub fn plot(c: &Comparison, path: &Path) -> Result<(), String> {
 }
 
 pub fn config_from(args: &CompareArgs) -> Result<Config, String> {
+    // One way to set each thing: a later `--set` silently overriding an
+    // earlier one (or `--reference`) would simulate something the command
+    // line does not say.
+    let mut seen: Vec<&str> = Vec::new();
+    for s in &args.set {
+        let name = s.split_once('=').map_or(s.as_str(), |(n, _)| n).trim();
+        if name == "reference" {
+            return Err(format!(
+                "--set {s}: compare takes the reference from --reference \
+                 (vertical-jump or horizontal-jump), not from --set"
+            ));
+        }
+        if seen.contains(&name) {
+            return Err(format!(
+                "--set {name} is given twice: one value per parameter"
+            ));
+        }
+        seen.push(name);
+    }
     let mut cfg = Config {
         reference: Reference::Profile(match args.reference {
             ReferenceArg::VerticalJump => Profile::VerticalJump,
@@ -302,8 +411,10 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
     let cfg = config_from(args)?;
     let text = std::fs::read_to_string(&args.hil)
         .map_err(|e| format!("--hil {}: {e}", args.hil.display()))?;
-    let rows = parse_hil_csv(&text).map_err(|e| format!("--hil {}: {e}", args.hil.display()))?;
-    let c = compare(cfg, &rows)?;
+    let at = |e: String| format!("--hil {}: {e}", args.hil.display());
+    let csv = read_hil_csv(&text).map_err(at)?;
+    check_set_points(&cfg, &csv.set_points).map_err(at)?;
+    let c = compare(cfg, &csv.rows)?;
     if let Some(p) = &args.plot {
         plot(&c, p)?;
     }

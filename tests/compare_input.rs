@@ -1,0 +1,163 @@
+//! `wheelbot compare`'s input (red team, issue 10): a HIL CSV of another
+//! reference, a phase that is no phase, and two ways of setting the same
+//! thing are refused as bad input (exit code 2), naming the line or the
+//! setting; a CSV whose set-points differ from the reference only by the
+//! f32 rounding of the wire is still accepted.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn wheelbot(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A "HIL run" that is the simulation of the vertical jump with the
+/// driver's loop (paper's contact model, 0.3 s): what compare simulates.
+fn simulated_run(dir: &Path) -> PathBuf {
+    let run = dir.join("run.csv");
+    let o = wheelbot(&[
+        "simulate",
+        "--set",
+        "contact_model=0",
+        "--set",
+        "control_mode=2",
+        "--t-end",
+        "0.3",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run
+}
+
+/// The CSV with column `name` of every data row replaced by `f(time, cell)`.
+fn rewrite(src: &Path, dst: &Path, name: &str, f: impl Fn(f64, &str) -> String) {
+    let text = std::fs::read_to_string(src).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    let cols: Vec<&str> = header.split(',').collect();
+    let (ct, cn) = (
+        cols.iter().position(|c| *c == "time").unwrap(),
+        cols.iter().position(|c| *c == name).unwrap(),
+    );
+    let mut out = format!("{header}\n");
+    for l in lines {
+        let mut cells: Vec<String> = l.split(',').map(String::from).collect();
+        let t: f64 = cells[ct].parse().unwrap();
+        cells[cn] = f(t, &cells[cn]);
+        out.push_str(&cells.join(","));
+        out.push('\n');
+    }
+    std::fs::write(dst, out).unwrap();
+}
+
+fn compare(csv: &Path, extra: &[&str]) -> (Option<i32>, String) {
+    let mut a = vec![
+        "compare",
+        "--hil",
+        csv.to_str().unwrap(),
+        "--set",
+        "contact_model=0",
+    ];
+    a.extend_from_slice(extra);
+    let o = wheelbot(&a);
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_run_of_another_reference_is_refused_at_its_first_differing_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = simulated_run(dir.path());
+    // The same run is accepted (the reference and the set-points agree).
+    let (code, err) = compare(&run, &[]);
+    assert_eq!(code, Some(0), "{err}");
+    // Compared with the horizontal jump: the ramps (−2t and −6.22t) agree
+    // at t = 0 (line 2) and differ from the next row on (line 3).
+    let (code, err) = compare(&run, &["--reference", "horizontal-jump"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("line 3:") && err.contains("psi_dot_target"),
+        "{err}"
+    );
+    // The set-point one step late (the value at t − 1 ms).
+    let late = dir.path().join("late.csv");
+    rewrite(&run, &late, "psi_dot_target", |t, _| {
+        format!("{}", -2.0 * (t - 1e-3).max(0.0))
+    });
+    let (code, err) = compare(&late, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("line 3:"), "{err}");
+    // The set-points as they cross the wire (f32 ticks/s, read back): the
+    // same reference.
+    let wire = dir.path().join("wire.csv");
+    let ticks_per_rad = wheelbot::control::tinymovr_loop::TICKS_PER_RAD;
+    rewrite(&run, &wire, "psi_dot_target", |_, cell| {
+        let v: f64 = cell.parse().unwrap();
+        format!("{}", f64::from((v * ticks_per_rad) as f32) / ticks_per_rad)
+    });
+    let (code, err) = compare(&wire, &[]);
+    assert_eq!(code, Some(0), "{err}");
+    // A CSV without the column cannot be checked: refused by name.
+    let text = std::fs::read_to_string(&run)
+        .unwrap()
+        .replace("psi_dot_target", "something_else");
+    std::fs::write(&late, text).unwrap();
+    let (code, err) = compare(&late, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("`psi_dot_target`"), "{err}");
+}
+
+#[test]
+fn a_phase_that_is_no_phase_is_refused_with_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = simulated_run(dir.path());
+    for bad in ["2.5", "7", "-1", "0.1"] {
+        let f = dir.path().join("bad.csv");
+        // Line 11 (the header is line 1, t = 0 line 2): t = 9 ms.
+        rewrite(&run, &f, "phase", |t, cell| {
+            if (t - 0.009).abs() < 1e-12 {
+                bad.to_string()
+            } else {
+                cell.to_string()
+            }
+        });
+        let (code, err) = compare(&f, &[]);
+        assert_eq!(code, Some(2), "phase {bad}: {err}");
+        assert!(
+            err.contains("line 11:") && err.contains("phase") && err.contains(bad),
+            "phase {bad}: {err}"
+        );
+    }
+}
+
+#[test]
+fn two_ways_of_setting_the_same_thing_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = simulated_run(dir.path());
+    for (extra, says) in [
+        // `--set reference` overrode `--reference` without a word.
+        (&["--set", "reference=2"][..], "--reference"),
+        (
+            &["--reference", "vertical-jump", "--set", "reference=1"],
+            "--reference",
+        ),
+        (
+            &["--set", "k_p=0.1", "--set", "k_p=0.2"],
+            "k_p is given twice",
+        ),
+        (
+            &["--set", "control_mode=2", "--set", " control_mode = 2"],
+            "control_mode is given twice",
+        ),
+    ] {
+        let (code, err) = compare(&run, extra);
+        assert_eq!(code, Some(2), "{extra:?}: {err}");
+        assert!(err.contains(says), "{extra:?}: {err}");
+    }
+}
