@@ -102,7 +102,9 @@ pub struct HilPlant {
     /// The bodies, driven by the measured relative motion.
     model: Stepper,
     meas: Estimates,
-    psi_dot_target: f64,
+    /// The `psi_dot_ref` input over the last step (what the simulation
+    /// calls its held input: the reference `Input` reports it).
+    held_psi_dot_ref: f64,
     terminated: bool,
     pub stats: LoopStats,
     /// CLOCK_MONOTONIC (ns) of the last measurement round's start and end.
@@ -176,7 +178,7 @@ impl HilPlant {
             max_lateness,
             model,
             meas,
-            psi_dot_target: 0.0,
+            held_psi_dot_ref: 0.0,
             terminated: false,
             stats: LoopStats::with_capacity(opts.expected_steps),
             last_round,
@@ -285,11 +287,6 @@ impl Plant for HilPlant {
             // Refused in `with_options`: the driver runs velocity or current.
             ControlMode::Relative => (0.0, 0.0),
         };
-        let velocity = matches!(
-            self.cfg.control,
-            ControlMode::Proportional | ControlMode::Velocity
-        );
-        self.psi_dot_target = if velocity { psi_dot_ref } else { 0.0 };
         let sent = clock::now_ns();
         self.driver.command(psi_dot_ref, iq).map_err(Self::hw)?;
         // Keep wall-clock pace: the measurement belongs to the step's end.
@@ -324,6 +321,7 @@ impl Plant for HilPlant {
         }
         self.meas = m;
         self.clock = next;
+        self.held_psi_dot_ref = self.inputs.psi_dot_ref;
         self.stats.record(
             late,
             Duration::from_nanos(sent.saturating_sub(step_start)),
@@ -343,8 +341,19 @@ impl Plant for HilPlant {
     fn outputs(&self) -> Outputs {
         let p = self.params();
         let mut o = self.model.outputs();
-        o.time = self.clock.time();
-        o.psi_dot_target = self.psi_dot_target;
+        let t = self.clock.time();
+        o.time = t;
+        // The simulation's meaning of the name (`Outputs::psi_dot_target`,
+        // "the reference the controller tracks at this instant"): the
+        // reference at the output's time, i.e. the set-point the next step
+        // sends; the driver followed the previous one, sent at t - h,
+        // during the step that ends here.
+        o.psi_dot_target = match self.cfg.control {
+            ControlMode::Proportional | ControlMode::Velocity => {
+                self.cfg.reference.value(t, self.held_psi_dot_ref)
+            }
+            ControlMode::Torque | ControlMode::Relative => 0.0,
+        };
         // The motor's outputs are what the driver measured.
         o.psi = self.meas.psi;
         o.psi_dot = self.meas.psi_dot;

@@ -423,12 +423,48 @@ fn torque_mode_writes_the_reference_it_follows() {
     );
     let rows = csv_rows(&csv);
     assert_eq!(rows.len(), 100);
-    // The vertical jump's ramp, -2 rad/s² from 0, held over each step
-    // from its start (column 6: psi_dot_target).
-    for r in &rows[1..] {
-        let start = r[0] - 0.005;
-        assert!((r[6] - (-2.0 * start)).abs() < 1e-9, "{r:?}");
+    assert_set_points_are_the_reference_at_the_row_times(&rows);
+}
+
+/// Column 6, psi_dot_target, is what the simulation reports under that
+/// name at the same time (`wheelbot::sim::Outputs`: the reference the
+/// controller tracks at that instant), here the vertical jump's −2t at
+/// the row's time: the set-point the host sends at that time for the
+/// next step. (It was the one sent at the step's start, one step behind
+/// the simulation's: red team, issue 10.)
+fn assert_set_points_are_the_reference_at_the_row_times(rows: &[Vec<f64>]) {
+    use wheelbot::control::{Profile, Reference};
+    let reference = Reference::Profile(Profile::VerticalJump);
+    assert!(!rows.is_empty());
+    for r in rows {
+        assert_eq!(r[6], reference.value(r[0], 0.0), "row {r:?}");
     }
+}
+
+#[test]
+fn velocity_mode_writes_the_set_point_at_the_rows_time() {
+    let csv = tmp("velocity.csv");
+    let mut a = vec![
+        "--interface",
+        "emulated",
+        "--step",
+        "0.005",
+        "--t-end",
+        "0.1",
+        "--csv",
+        csv.to_str().unwrap(),
+    ];
+    a.extend(LENIENT);
+    let out = run_with(&a);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = csv_rows(&csv);
+    assert_eq!(rows.len(), 20);
+    assert_set_points_are_the_reference_at_the_row_times(&rows);
 }
 
 #[test]

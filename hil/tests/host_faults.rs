@@ -366,11 +366,12 @@ fn the_reference_switches_on_the_step_at_5_0_and_5_2_seconds() {
     let h = 5e-3;
     let mut held = Vec::new();
     for i in 0..1045u32 {
+        // The set-point step i sends and holds: the reference at its start
+        // i h, which is what the outputs there report as psi_dot_target.
+        held.push((i, hil.outputs().psi_dot_target));
         if let Err(e) = hil.advance(h) {
             panic!("step {i}: {e}");
         }
-        // The set-point held over step i (it began at i h).
-        held.push((i, hil.outputs().psi_dot_target));
     }
     drop(hil);
     emu.finish();

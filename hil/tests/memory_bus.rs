@@ -182,7 +182,11 @@ fn hil_vertical_jump_at_1_khz_follows_the_driver_loop_simulation() {
     // `wheelbot compare` on the same run sees the same: its lift-offs are
     // the ones found here, and its largest psi_dot difference (over the
     // whole run, the jump included) is at least the one before 5 s.
-    let rows = compare::parse_hil_csv(&csv).unwrap();
+    let table = compare::read_hil_csv(&csv).unwrap();
+    // Its psi_dot_target is the simulation's at every row (the reference
+    // at the row's time), as compare checks.
+    compare::check_set_points(&driver_sim(), &table.set_points).unwrap();
+    let rows = table.rows;
     let c = compare::compare(driver_sim(), &rows).unwrap();
     eprintln!("wheelbot compare: {}", serde_json::to_string(&c).unwrap());
     assert_eq!(c.hil_liftoff_time, Some(lift));

@@ -387,12 +387,10 @@ fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure
         if hil.terminated() || done >= steps {
             break Ok(());
         }
-        let mut target = None;
         if a.control == Control::Torque {
             // The paper's proportional law on the measured rate.
             let o = hil.outputs();
             let r = reference.value(o.time, 0.0);
-            target = Some(r);
             let tau = p.k_p * (r - o.psi_dot);
             let set = hil.set_inputs(Inputs {
                 tau_cmd: tau,
@@ -431,8 +429,15 @@ fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure
                 o.phi,
                 o.psi,
                 o.psi_dot,
-                // Torque mode: the reference the host's law followed.
-                target.unwrap_or(o.psi_dot_target),
+                // As the simulation's output of that name: the reference
+                // at the row's time (in torque mode the one the host's
+                // law takes for the next step; the plant says 0, as the
+                // simulation's torque mode does).
+                if a.control == Control::Torque {
+                    reference.value(o.time, 0.0)
+                } else {
+                    o.psi_dot_target
+                },
                 o.i_q,
                 o.tau,
                 o.lambda_2,
