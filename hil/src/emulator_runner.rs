@@ -95,27 +95,52 @@ pub struct Background {
     thread: Option<std::thread::JoinHandle<()>>,
 }
 
+/// The faults of `--interface emulated[:OPTIONS]`: `spec` is what follows
+/// `emulated` (empty, or `:silent-after=S`, the driver stops answering S
+/// seconds after the start). Checked before anything runs: a bad option
+/// is a bad argument, not a run that failed.
+pub fn parse_spec(spec: &str) -> Result<crate::emulator::Faults, String> {
+    let mut faults = crate::emulator::Faults::default();
+    let Some(rest) = spec.strip_prefix(':') else {
+        return if spec.is_empty() {
+            Ok(faults)
+        } else {
+            Err("unknown interface (`emulated` or `emulated:silent-after=S`)".into())
+        };
+    };
+    for item in rest.split(',') {
+        match item.split_once('=') {
+            Some(("silent-after", v)) => {
+                if faults.silent_after.is_some() {
+                    return Err("silent-after is given twice".into());
+                }
+                // A time on the emulator's clock: NaN would never come
+                // (nor compare), infinity is "never" said in a way no
+                // one means, a negative one is before the start.
+                let t = v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|t| t.is_finite() && *t >= 0.0)
+                    .ok_or_else(|| format!("`{v}` must be a time in seconds, finite and >= 0"))?;
+                faults.silent_after = Some(t);
+            }
+            _ => {
+                let name = item.split_once('=').map_or(item, |(n, _)| n);
+                return Err(format!(
+                    "unknown option `{name}` (the one option is silent-after=S)"
+                ));
+            }
+        }
+    }
+    Ok(faults)
+}
+
 impl Background {
-    /// `spec`: empty, or `:silent-after=S` (the driver stops answering S
-    /// seconds after the start).
+    /// A driver on node `node` with `faults` (from [`parse_spec`]).
     pub fn start(
         node: u8,
-        spec: &str,
-    ) -> Result<(crate::transport::memory::MemoryBus, Background), String> {
-        let mut faults = crate::emulator::Faults::default();
-        if let Some(rest) = spec.strip_prefix(':') {
-            for item in rest.split(',') {
-                match item.split_once('=') {
-                    Some(("silent-after", v)) => {
-                        let t: f64 = v.parse().map_err(|_| format!("emulated: bad time `{v}`"))?;
-                        faults.silent_after = Some(t);
-                    }
-                    _ => return Err(format!("emulated: unknown fault `{item}` (silent-after=S)")),
-                }
-            }
-        } else if !spec.is_empty() {
-            return Err(format!("unknown interface `emulated{spec}`"));
-        }
+        faults: crate::emulator::Faults,
+    ) -> (crate::transport::memory::MemoryBus, Background) {
         let (host, mut dev) = crate::transport::memory::pair();
         let stop = Arc::new(AtomicBool::new(false));
         let s = stop.clone();
@@ -124,13 +149,13 @@ impl Background {
             let mut emu = Emulator::new(&crate::tinymovr::spec::FIRMWARES[0], node, p, faults);
             let _ = run(&mut emu, &mut dev, Duration::from_micros(250), &s, None);
         });
-        Ok((
+        (
             host,
             Background {
                 stop,
                 thread: Some(thread),
             },
-        ))
+        )
     }
 }
 

@@ -132,6 +132,49 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
 }
 
 #[test]
+fn bad_emulator_options_are_bad_arguments() {
+    // Red team (issue 10): these were taken for a started run (exit 1 and
+    // a summary) or, for `nan`, `inf` and negative times, ran.
+    for (spec, says) in [
+        ("emulated:silent-after=abc", "`abc` must be a time"),
+        ("emulated:silent-after=nan", "`nan` must be a time"),
+        ("emulated:silent-after=NaN", "`NaN` must be a time"),
+        ("emulated:silent-after=inf", "`inf` must be a time"),
+        ("emulated:silent-after=-1", "`-1` must be a time"),
+        ("emulated:silent-after=", "`` must be a time"),
+        ("emulated:bogus=1", "unknown option `bogus`"),
+        ("emulated:silent-after", "unknown option `silent-after`"),
+        ("emulated:", "unknown option ``"),
+        ("emulated:silent-after=1,silent-after=2", "given twice"),
+        ("emulatedx", "unknown interface"),
+    ] {
+        let out = run_with(&["--interface", spec]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{spec}: {err}");
+        assert!(
+            err.contains(&format!("--interface {spec}")) && err.contains(says),
+            "{spec}: {err}"
+        );
+        assert!(
+            out.stdout.is_empty(),
+            "{spec}: a summary for a run that never started"
+        );
+    }
+    // The ends of what is allowed are not refused as arguments.
+    for spec in ["emulated:silent-after=0", "emulated:silent-after=1e300"] {
+        let out = run_with(&[
+            "--interface",
+            spec,
+            "--reply-timeout",
+            "0.01",
+            "--t-end",
+            "0.01",
+        ]);
+        assert_ne!(out.status.code(), Some(2), "{spec}");
+    }
+}
+
+#[test]
 fn a_missing_interface_is_named_and_nothing_else_happens() {
     let (code, err) = hil_run(&[]);
     assert_eq!(code, 1, "{err}");

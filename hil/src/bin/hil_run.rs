@@ -133,6 +133,10 @@ fn num(x: f64) -> String {
 }
 
 fn check_args(a: &Args) -> Result<(), String> {
+    if let Some(spec) = a.interface.strip_prefix("emulated") {
+        wheelbot_hil::emulator_runner::parse_spec(spec)
+            .map_err(|e| format!("--interface {}: {e}", a.interface))?;
+    }
     let within = |name: &str, x: f64, min: f64, max: f64| {
         if x.is_finite() && x >= min && x <= max {
             Ok(())
@@ -202,7 +206,8 @@ fn open_bus(
     emulated: &mut Option<wheelbot_hil::emulator_runner::Background>,
 ) -> Result<Box<dyn wheelbot_hil::transport::Bus>, String> {
     if let Some(spec) = a.interface.strip_prefix("emulated") {
-        let (bus, emu) = wheelbot_hil::emulator_runner::Background::start(a.node, spec)?;
+        let faults = wheelbot_hil::emulator_runner::parse_spec(spec)?;
+        let (bus, emu) = wheelbot_hil::emulator_runner::Background::start(a.node, faults);
         *emulated = Some(emu);
         return Ok(Box::new(bus));
     }
