@@ -359,6 +359,95 @@ fn a_signal_during_connect_is_not_ignored() {
     summary(out.as_bytes());
 }
 
+/// A run that, left alone, goes on for seconds (the emulated driver
+/// answers; 3 s of steps).
+const LONG_RUN: [&str; 4] = ["--interface", "emulated", "--t-end", "3"];
+
+#[test]
+fn a_signal_at_the_very_start_still_gets_a_summary() {
+    // Red team (issue 10): a SIGINT or SIGTERM in the first milliseconds
+    // (before the handlers, or while connecting) ended hil-run with no
+    // summary. The earliest a signal can come that this program could
+    // ever see: sent right after spawn, to a child whose parent left the
+    // signals blocked across exec (so it waits, pending, for the program
+    // to take it). It must stop the run at once, with the summary and the
+    // signal's exit code; it was ignored (blocked for the whole run).
+    use std::os::unix::process::CommandExt;
+    for (sig, code) in [(libc::SIGTERM, 143), (libc::SIGINT, 130)] {
+        for _ in 0..3 {
+            let mut c = Command::new(env!("CARGO_BIN_EXE_hil-run"));
+            c.args(LONG_RUN)
+                .args(LENIENT)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped());
+            // SAFETY: between fork and exec only async-signal-safe calls
+            // (sigemptyset, sigaddset, sigprocmask) on a local set.
+            unsafe {
+                c.pre_exec(|| {
+                    let mut set: libc::sigset_t = std::mem::zeroed();
+                    libc::sigemptyset(&mut set);
+                    libc::sigaddset(&mut set, libc::SIGINT);
+                    libc::sigaddset(&mut set, libc::SIGTERM);
+                    libc::sigprocmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+                    Ok(())
+                });
+            }
+            let child = c.spawn().expect("hil-run runs");
+            kill(&child, sig);
+            let (st, out, err, took) = wait(child, Duration::from_secs(20));
+            assert_eq!(st, Some(code), "signal {sig}: {err}");
+            assert!(took < Duration::from_secs(2), "took {took:?}: {err}");
+            let s = summary(out.as_bytes());
+            assert!(
+                s["error"]
+                    .as_str()
+                    .unwrap()
+                    .starts_with("interrupted by SIG"),
+                "{s}"
+            );
+        }
+    }
+    // And with nothing blocked, the signal right after spawn and a few
+    // milliseconds later: the program either never ran (the signal came
+    // while the kernel and the dynamic loader started it, before any of
+    // its code: it ended by the signal, having written nothing, opened
+    // nothing) or it prints the summary with the signal's exit code.
+    // Never a run that started and ended without one.
+    use std::os::unix::process::ExitStatusExt;
+    let (mut before, mut summarised) = (0, 0);
+    for delay_us in [0u64, 0, 200, 500, 1000, 1500, 2000, 3000, 5000] {
+        let mut child = spawn(&LONG_RUN.iter().chain(&LENIENT).copied().collect::<Vec<_>>());
+        std::thread::sleep(Duration::from_micros(delay_us));
+        kill(&child, libc::SIGTERM);
+        let st = child.wait().unwrap();
+        let (mut out, mut err) = (String::new(), String::new());
+        child
+            .stdout
+            .take()
+            .unwrap()
+            .read_to_string(&mut out)
+            .unwrap();
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
+        if st.signal() == Some(libc::SIGTERM) {
+            assert!(
+                out.is_empty() && err.is_empty(),
+                "{delay_us} µs: {out} {err}"
+            );
+            before += 1;
+        } else {
+            assert_eq!(st.code(), Some(143), "{delay_us} µs: {err}");
+            summary(out.as_bytes());
+            summarised += 1;
+        }
+    }
+    eprintln!("{before} ended before the program ran, {summarised} with a summary");
+}
+
 #[test]
 fn unwritable_outputs_are_errors() {
     let run = |args: &[&str]| {

@@ -9,7 +9,11 @@
 //! arguments (nothing sent, no summary), 3 an output (CSV, CAN log,
 //! stdout) could not be written, 130 SIGINT, 143 SIGTERM, 129 SIGHUP
 //! (IDLE sent, log flushed, summary printed; a second signal changes
-//! nothing: the first already ends every wait within a few ms).
+//! nothing: the first already ends every wait within a few ms). A signal
+//! is held from the program's first instruction until its handler is in
+//! place (before the arguments are parsed); one that comes while the
+//! kernel and the dynamic loader start the program ends it, having done
+//! nothing.
 
 use clap::{Parser, ValueEnum};
 use std::io::Write;
@@ -514,8 +518,43 @@ fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure
     }
 }
 
-fn main() {
-    let a = Args::parse();
+/// The signals' set, for the process's mask.
+fn signal_set() -> libc::sigset_t {
+    // SAFETY: sigemptyset initialises the set before sigaddset uses it.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        for sig in SIGNALS {
+            libc::sigaddset(&mut set, sig);
+        }
+        set
+    }
+}
+
+/// Blocks the stop signals as soon as the program runs, before Rust's own
+/// start-up and `main` (an ELF constructor, run by the dynamic loader once
+/// the libraries are loaded): one that arrives between here and
+/// [`catch_signals`] is held pending and then handled, instead of ending
+/// the process by its default action with no summary (red team, issue 10:
+/// a SIGTERM in the first milliseconds of a run). Only the kernel's exec
+/// and the loader's work come before this.
+extern "C" fn block_signals_early() {
+    let set = signal_set();
+    // SAFETY: a plain sigprocmask on an initialised set; single-threaded.
+    unsafe {
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+    }
+}
+
+#[used]
+#[link_section = ".init_array"]
+static BLOCK_SIGNALS_EARLY: extern "C" fn() = block_signals_early;
+
+/// Installs the stop flag's handlers, then unblocks the signals: a signal
+/// that came before (held pending since [`block_signals_early`], or by a
+/// mask the parent left blocked across exec) is delivered to the handler
+/// now, not left for never.
+fn catch_signals() -> Arc<AtomicUsize> {
     let signal = Arc::new(AtomicUsize::new(0));
     for sig in SIGNALS {
         // The first and any later one ask the run to stop (the waits for
@@ -524,6 +563,21 @@ fn main() {
         signal_hook::flag::register_usize(sig, signal.clone(), sig as usize)
             .expect("signal handler");
     }
+    let set = signal_set();
+    // SAFETY: an initialised set and the calling thread's mask (the only
+    // thread yet; the threads started later inherit it).
+    unsafe {
+        libc::pthread_sigmask(libc::SIG_UNBLOCK, &set, std::ptr::null_mut());
+    }
+    signal
+}
+
+fn main() {
+    // Before the arguments are parsed: a signal during that is seen by the
+    // run (a run that starts prints a summary); with bad arguments nothing
+    // starts and the exit code is 2 as always.
+    let signal = catch_signals();
+    let a = Args::parse();
     let (summary, code, message) = match run(&a, &signal) {
         Ok(s) => (Some(s), 0, None),
         Err(f) => (f.summary, f.code, Some(f.message)),
