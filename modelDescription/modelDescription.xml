@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{958e3729-1cfe-5355-8c7f-d4acb1c4de64}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{bb3e1456-2827-ffc7-d66d-6ff49dcd2b6f}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -226,10 +226,10 @@
       <String start=""/>
     </ScalarVariable>
     <ScalarVariable name="hil_node" valueReference="14" description="CAN node id of the driver" causality="parameter" variability="fixed" initial="exact">
-      <Integer min="0" max="255" start="1"/>
+      <Integer min="1" max="255" start="1"/>
     </ScalarVariable>
     <ScalarVariable name="hil_watchdog" valueReference="15" description="Watchdog timeout set in the driver: it goes IDLE when the host is silent this long" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" min="0.001" max="60.0" start="0.1"/>
+      <Real unit="s" min="0.016384" max="536.86272" start="0.1"/>
     </ScalarVariable>
     <ScalarVariable name="hil_can_log" valueReference="16" description="File to write every CAN frame to, in candump log format (empty: none)" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>

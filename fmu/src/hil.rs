@@ -83,22 +83,50 @@ pub fn connect(s: &HilSettings, cfg: Config) -> Result<HilHandle, String> {
                 .into(),
         );
     }
-    if !(s.watchdog.is_finite() && s.watchdog > 0.0) {
+    // fmi2SetReal and fmi2SetInteger took only values within the declared
+    // ranges, which are the host driver's own (`wheelbot_hil::driver`):
+    // these say so in its words should a value get here otherwise.
+    let (lo, hi) = wheelbot_hil::driver::NODE_RANGE;
+    let node = u8::try_from(s.node)
+        .ok()
+        .filter(|n| (lo..=hi).contains(n))
+        .ok_or_else(|| {
+            format!(
+                "`hil_node` must be within {}, got {}",
+                wheelbot_hil::driver::range_text(lo, hi),
+                s.node
+            )
+        })?;
+    let (lo, hi) = wheelbot_hil::driver::WATCHDOG_RANGE;
+    if !(lo..=hi).contains(&s.watchdog) {
         return Err(format!(
-            "`hil_watchdog` must be positive, got {}",
+            "`hil_watchdog` must be within {} s ({}), got {}",
+            wheelbot_hil::driver::range_text(lo, hi),
+            wheelbot_hil::driver::WATCHDOG_RANGE_WHY,
             s.watchdog
         ));
     }
-    let node = u8::try_from(s.node)
-        .map_err(|_| format!("`hil_node` must be within 0..255, got {}", s.node))?;
     let p = cfg.params;
+    let defaults = ConnectOptions::default();
+    let watchdog = Duration::from_secs_f64(s.watchdog);
     let opts = ConnectOptions {
         node,
-        watchdog: Duration::from_secs_f64(s.watchdog),
+        watchdog,
+        // The FMU has no setting of its own for these: the replies a run
+        // may miss in a row must end within the watchdog, so the default
+        // timeout shrinks for a short one (16 ms at the shortest: 5.5 ms,
+        // against the driver's ~0.5 ms to answer), and every hil_watchdog
+        // the model description declares can be used.
+        reply_timeout: defaults
+            .reply_timeout
+            .min(watchdog / defaults.max_missed.max(1)),
         current_limit: p.tau_max / p.k_t,
         current_mode: cfg.control == wheelbot::control::ControlMode::Torque,
-        ..ConnectOptions::default()
+        ..defaults
     };
+    // The relations between the settings (the reply timeout within the
+    // watchdog), before the bus is opened.
+    opts.validate().map_err(|e| e.to_string())?;
     let bus = SocketBus::open(&s.interface, &[(u32::from(node) << 21, 0xFF << 21)])
         .map_err(|e| format!("`hil_interface` {}: {e}", s.interface))?;
     let log = if s.can_log.is_empty() {

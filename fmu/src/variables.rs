@@ -235,9 +235,20 @@ use wheelbot::physics::params::{Range as CoreRange, RANGES};
 use wheelbot::sim::config::{H_MAX_RANGE, MAX_STEPS_RANGE, RTOL_RANGE};
 use Causality as C;
 
-/// The driver's watchdog timeout: at least a millisecond (a few control
-/// periods), at most a minute (longer is no safety feature).
-const HIL_WATCHDOG_RANGE: CoreRange = wheelbot::physics::params::range("hil_watchdog", 1e-3, 60.0);
+/// The driver's watchdog timeout: the one range the host driver enforces
+/// (`wheelbot_hil::driver::WATCHDOG_RANGE`, what the firmware's counter
+/// holds), declared as it is enforced.
+const HIL_WATCHDOG_RANGE: CoreRange = wheelbot::physics::params::range(
+    "hil_watchdog",
+    wheelbot_hil::driver::WATCHDOG_RANGE.0,
+    wheelbot_hil::driver::WATCHDOG_RANGE.1,
+);
+/// The driver's CAN node id, as the host driver takes it
+/// (`wheelbot_hil::driver::NODE_RANGE`: the firmware refuses 0).
+const HIL_NODE_RANGE: (i32, i32) = (
+    wheelbot_hil::driver::NODE_RANGE.0 as i32,
+    wheelbot_hil::driver::NODE_RANGE.1 as i32,
+);
 use Slot as S;
 use VarType as T;
 use Variability as V;
@@ -415,7 +426,7 @@ pub const VARIABLES: &[Variable] = &[
         "SocketCAN interface of the driver (e.g. can0); must be given when hil = 1",
         S::HilInterface,
     ),
-    int_param("hil_node", 14, (0, 255), "CAN node id of the driver", S::HilNode),
+    int_param("hil_node", 14, HIL_NODE_RANGE, "CAN node id of the driver", S::HilNode),
     real_param(
         &HIL_WATCHDOG_RANGE,
         15,

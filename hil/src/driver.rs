@@ -81,6 +81,27 @@ impl Default for ConnectOptions {
 /// back rounded down to a count of these).
 pub const WATCHDOG_TICK_HZ: f64 = 4e6 / 32768.0;
 
+/// The driver's watchdog timeouts a host may ask for (s): what the
+/// firmware's 16-bit counter holds, at least 2 of its ticks (one tick
+/// could trip between any two frames). The one statement of this limit:
+/// `hil-run --watchdog`, the FMU's `hil_watchdog` (its declared min and
+/// max) and [`ConnectOptions::validate`] take it from here.
+pub const WATCHDOG_RANGE: (f64, f64) = (2.0 / WATCHDOG_TICK_HZ, 65535.0 / WATCHDOG_TICK_HZ);
+
+/// Why [`WATCHDOG_RANGE`] is what it is, for messages.
+pub const WATCHDOG_RANGE_WHY: &str = "the firmware's watchdog counts 2 to 65535 ticks of 8.192 ms";
+
+/// The CAN node ids the firmware takes (`CAN_set_ID`: 1..=255; it
+/// refuses 0). The one statement of this limit: `hil-run --node`, the
+/// FMU's `hil_node` and [`ConnectOptions::validate`] take it from here.
+pub const NODE_RANGE: (u8, u8) = (1, 255);
+
+/// `[lo, hi]` with the numbers as given (shortest round trip), so that a
+/// message states a limit exactly as the code and the FMU hold it.
+pub fn range_text<T: std::fmt::Display>(lo: T, hi: T) -> String {
+    format!("[{lo}, {hi}]")
+}
+
 /// The R5.1's own trip current: the firmware latches
 /// CURRENT_LIMIT_EXCEEDED beyond `max(1.5 Iq_limit, 5 A)`.
 pub fn iq_trip(iq_limit: f64) -> f64 {
@@ -95,9 +116,12 @@ impl ConnectOptions {
     /// Refuses settings that cannot work, before anything is sent.
     pub fn validate(&self) -> Result<(), HilError> {
         let bad = |s: String| Err(HilError::BadOption(s));
-        if self.node == 0 {
-            // The firmware refuses CAN id 0 (`CAN_set_ID` takes 1..=255).
-            return bad("node 0 is not a Tinymovr node id (1..=255)".into());
+        if !(NODE_RANGE.0..=NODE_RANGE.1).contains(&self.node) {
+            return bad(format!(
+                "node {} must be within {} (the firmware's CAN ids)",
+                self.node,
+                range_text(NODE_RANGE.0, NODE_RANGE.1)
+            ));
         }
         if self.reply_timeout < MIN_REPLY_TIMEOUT || self.reply_timeout > Duration::from_secs(1) {
             return bad(format!(
@@ -112,11 +136,10 @@ impl ConnectOptions {
             ));
         }
         let wd = self.watchdog.as_secs_f64();
-        if !(2.0 / WATCHDOG_TICK_HZ..=65535.0 / WATCHDOG_TICK_HZ).contains(&wd) {
+        if !(WATCHDOG_RANGE.0..=WATCHDOG_RANGE.1).contains(&wd) {
             return bad(format!(
-                "watchdog timeout {wd} s must be within {:.4} s and {:.1} s (the firmware's counter)",
-                2.0 / WATCHDOG_TICK_HZ,
-                65535.0 / WATCHDOG_TICK_HZ
+                "watchdog timeout {wd} s must be within {} s ({WATCHDOG_RANGE_WHY})",
+                range_text(WATCHDOG_RANGE.0, WATCHDOG_RANGE.1)
             ));
         }
         // Each request kicks the driver's watchdog: a host that kept asking

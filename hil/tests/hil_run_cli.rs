@@ -74,10 +74,7 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
             &["--reply-timeout", "5"],
             "--reply-timeout 5 must be within",
         ),
-        (
-            &["--watchdog", "0.001"],
-            "watchdog timeout 0.001 s must be within",
-        ),
+        (&["--watchdog", "0.001"], "--watchdog 0.001 must be within"),
         (&["--watchdog", "1000"], "--watchdog 1000 must be within"),
         (&["--max-missed", "0"], "max_missed 0 must be within"),
         // The red team's (issue 10): each was accepted, then failed (or
@@ -94,7 +91,8 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
             &["--rt-priority", "100"],
             "--rt-priority 100 must be within",
         ),
-        (&["--node", "0"], "node 0 is not a Tinymovr node id"),
+        (&["--node", "0"], "--node 0 must be within [1, 255]"),
+        (&["--node", "256"], "--node 256 must be within [1, 255]"),
         (&["--step", "1e-6"], "--step 1e-6 must be within [0.001"),
         (
             &["--reply-timeout", "1e-9"],
@@ -171,6 +169,49 @@ fn bad_emulator_options_are_bad_arguments() {
             "0.01",
         ]);
         assert_ne!(out.status.code(), Some(2), "{spec}");
+    }
+}
+
+#[test]
+fn the_node_and_watchdog_limits_are_the_drivers_one_statement_of_them() {
+    // Red team (issue 10): --watchdog said [0, 535], the driver's check
+    // 0.0164 s to 536.9 s, the FMU's hil_watchdog [0.001, 60]; --node and
+    // hil_node took 0, which the driver refuses. Each limit is now one
+    // constant (`wheelbot_hil::driver`), stated as such in the message and
+    // declared by the FMU (fmu/tests/hil_limits.rs); here hil-run takes
+    // exactly its ends and refuses what lies beyond.
+    use wheelbot_hil::driver::{NODE_RANGE, WATCHDOG_RANGE};
+    let (lo, hi) = WATCHDOG_RANGE;
+    // (A reply timeout short enough for the shortest watchdog.)
+    let quick = ["--reply-timeout", "0.005", "--max-missed", "3"];
+    let watchdog = |w: f64| {
+        let w = format!("{w:?}");
+        let mut a = vec!["--watchdog", w.as_str()];
+        a.extend(quick);
+        hil_run(&a)
+    };
+    for w in [lo, hi] {
+        let (code, err) = watchdog(w);
+        // Past the arguments: the bus was opened (and is missing).
+        assert_eq!(code, 1, "--watchdog {w:?}: {err}");
+        assert!(err.contains("no-such-can9"), "--watchdog {w:?}: {err}");
+    }
+    let says = format!("must be within [{lo}, {hi}]");
+    for w in [lo * (1.0 - 1e-12), hi * (1.0 + 1e-12), 0.0] {
+        let (code, err) = watchdog(w);
+        assert_eq!(code, 2, "--watchdog {w:?}: {err}");
+        assert!(err.contains(&says), "--watchdog {w:?}: {err} lacks {says}");
+    }
+    let (lo, hi) = NODE_RANGE;
+    for n in [lo, hi] {
+        let (code, err) = hil_run(&["--node", &n.to_string()]);
+        assert_eq!(code, 1, "--node {n}: {err}");
+    }
+    let says = format!("must be within [{lo}, {hi}]");
+    for n in [u32::from(lo) - 1, u32::from(hi) + 1] {
+        let (code, err) = hil_run(&["--node", &n.to_string()]);
+        assert_eq!(code, 2, "--node {n}: {err}");
+        assert!(err.contains(&says), "--node {n}: {err}");
     }
 }
 

@@ -57,8 +57,9 @@ struct Args {
     /// an emulated driver in this process, on an in-memory wire (tests).
     #[arg(long)]
     interface: String,
+    /// The driver's CAN node id (1..=255).
     #[arg(long, default_value_t = 1)]
-    node: u8,
+    node: u32,
     #[arg(long, value_enum, default_value = "vertical-jump")]
     reference: Ref,
     #[arg(long, value_enum, default_value = "velocity")]
@@ -137,6 +138,14 @@ fn num(x: f64) -> String {
 }
 
 fn check_args(a: &Args) -> Result<(), String> {
+    let (lo, hi) = wheelbot_hil::driver::NODE_RANGE;
+    if !(u32::from(lo)..=u32::from(hi)).contains(&a.node) {
+        return Err(format!(
+            "--node {} must be within {} (the firmware's CAN ids)",
+            a.node,
+            wheelbot_hil::driver::range_text(lo, hi)
+        ));
+    }
     if let Some(spec) = a.interface.strip_prefix("emulated") {
         wheelbot_hil::emulator_runner::parse_spec(spec)
             .map_err(|e| format!("--interface {}: {e}", a.interface))?;
@@ -165,7 +174,9 @@ fn check_args(a: &Args) -> Result<(), String> {
             num(n)
         ));
     }
-    within("watchdog", a.watchdog, 0.0, 535.0)?;
+    let (wd_lo, wd_hi) = wheelbot_hil::driver::WATCHDOG_RANGE;
+    within("watchdog", a.watchdog, wd_lo, wd_hi)
+        .map_err(|e| format!("{e} ({})", wheelbot_hil::driver::WATCHDOG_RANGE_WHY))?;
     // The driver hears from us once a step: a step as long as its watchdog
     // (as the firmware counts it, rounded down to its ticks) trips it
     // between two steps. Half of it leaves a step's lateness a margin.
@@ -196,6 +207,11 @@ fn check_args(a: &Args) -> Result<(), String> {
     Ok(())
 }
 
+/// The node id, once [`check_args`] has checked it.
+fn node(a: &Args) -> u8 {
+    u8::try_from(a.node).expect("check_args takes only 1..=255")
+}
+
 /// The signals that stop a run with IDLE: Ctrl-C, `kill`, and a closed
 /// terminal (an ssh session that drops).
 const SIGNALS: [i32; 3] = [
@@ -211,11 +227,11 @@ fn open_bus(
 ) -> Result<Box<dyn wheelbot_hil::transport::Bus>, String> {
     if let Some(spec) = a.interface.strip_prefix("emulated") {
         let faults = wheelbot_hil::emulator_runner::parse_spec(spec)?;
-        let (bus, emu) = wheelbot_hil::emulator_runner::Background::start(a.node, faults);
+        let (bus, emu) = wheelbot_hil::emulator_runner::Background::start(node(a), faults);
         *emulated = Some(emu);
         return Ok(Box::new(bus));
     }
-    let filter = (u32::from(a.node) << 21, 0xFF << 21);
+    let filter = (u32::from(node(a)) << 21, 0xFF << 21);
     SocketBus::open(&a.interface, &[filter])
         .map(|b| Box::new(b) as Box<dyn wheelbot_hil::transport::Bus>)
         .map_err(|e| format!("{}: {e}", a.interface))
@@ -298,7 +314,7 @@ fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure
     check_args(a).map_err(Failure::args)?;
     let p = Params::default();
     let opts = ConnectOptions {
-        node: a.node,
+        node: node(a),
         reply_timeout: Duration::from_secs_f64(a.reply_timeout),
         max_missed: a.max_missed,
         watchdog: Duration::from_secs_f64(a.watchdog),
