@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{bb3e1456-2827-ffc7-d66d-6ff49dcd2b6f}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="WheelPendulum" guid="{c3e77aef-6f59-5545-174f-474ddadc8917}" description="Pendulum-driven rolling, jumping wheel (hoop with a motor-driven internal pendulum): rolling and flight, lift-off and landing located in time" generationTool="wheelbot fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="WheelPendulum" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -123,8 +123,8 @@
     <ScalarVariable name="vel_increment" valueReference="27" description="Driver velocity set-point ramp per 50 us period (0: none), control_mode = 2" causality="parameter" variability="fixed" initial="exact">
       <Real unit="tick" min="0.0" max="10000000.0" start="100.0"/>
     </ScalarVariable>
-    <ScalarVariable name="observer_bw" valueReference="28" description="Driver velocity observer (PLL) bandwidth (0: exact velocity), control_mode = 2" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" min="0.0" max="4000.0" start="350.0"/>
+    <ScalarVariable name="observer_bw" valueReference="28" description="Driver velocity observer (PLL) bandwidth, control_mode = 2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" min="10.0" max="4000.0" start="350.0"/>
     </ScalarVariable>
     <ScalarVariable name="rtol" valueReference="9" description="Relative tolerance of the integrator" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="1e-14" max="0.01" start="1e-9"/>

@@ -184,6 +184,13 @@ fn bad_values_and_files_get_clear_errors() {
         (vec!["--set", "m_p=-1"], "m_p"),
         (vec!["--set", "rtol=0"], "rtol"),
         (vec!["--set", "nope=1"], "unknown parameter `nope`"),
+        // Red team (issue 10): the driver's observer at 1e-300 rad/s never
+        // tracks (the loop runs open); below its minimum it is refused.
+        (
+            vec!["--set", "observer_bw=1e-300"],
+            "parameter `observer_bw`",
+        ),
+        (vec!["--set", "observer_bw=9.99"], "parameter `observer_bw`"),
         (vec!["--set", "g"], "NAME=VALUE"),
         (vec!["--set", "g=abc"], "not a number"),
         (vec!["--reference-file", bad.to_str().unwrap()], "line 3"),

@@ -920,14 +920,14 @@ mod tests {
     #[test]
     fn control_mode_2_runs_the_driver_loop_through_the_fmu() {
         // The driver's loop with its gains set through the variable table:
-        // with the observer bypassed and no ramp, a set-point step of
-        // psi_dot_ref gives, in the first period, the P part alone:
+        // with no ramp, a set-point step of psi_dot_ref gives, in the
+        // first period, the P part alone (the observer, settled on the
+        // robot at rest, reads 0 there):
         // I_q = vel_p_gain · (ticks/rad) · psi_dot_ref.
         let mut m = Model::new();
         m.set_integers(&[vr("control_mode"), vr("contact_model")], &[2, 0])
             .unwrap();
-        m.set_reals(&[vr("vel_increment"), vr("observer_bw")], &[0.0, 0.0])
-            .unwrap();
+        m.set_reals(&[vr("vel_increment")], &[0.0]).unwrap();
         m.setup_experiment(None, 0.0, None).unwrap();
         m.enter_initialization_mode();
         m.exit_initialization_mode().unwrap();

@@ -281,7 +281,7 @@ pub const VARIABLES: &[Variable] = &[
     param(14, 25, "tick/s", "Driver velocity limit (the current is clamped towards it), control_mode = 2"),
     param(15, 26, "A", "Driver current limit, control_mode = 2"),
     param(16, 27, "tick", "Driver velocity set-point ramp per 50 us period (0: none), control_mode = 2"),
-    param(17, 28, "rad/s", "Driver velocity observer (PLL) bandwidth (0: exact velocity), control_mode = 2"),
+    param(17, 28, "rad/s", "Driver velocity observer (PLL) bandwidth, control_mode = 2"),
     real_param(
         &RTOL_RANGE,
         9,

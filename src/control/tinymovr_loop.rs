@@ -48,7 +48,9 @@ pub struct Gains {
     pub increment: f64,
     /// Observer (PLL) bandwidth, rad/s
     /// (`sensors.select.position_sensor.bandwidth`); 0 bypasses the
-    /// observer: the loop sees the exact velocity (for tests of the PI).
+    /// observer: the loop sees the exact velocity (for tests of the PI;
+    /// the model's `observer_bw` is at least
+    /// `physics::params::OBSERVER_BW_MIN`, a PLL that tracks).
     pub observer_bw: f64,
 }
 

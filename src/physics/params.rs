@@ -52,7 +52,7 @@ pub struct Params {
     pub iq_limit: f64,
     /// Its set-point ramp, ticks per 50 µs period (0: no ramp).
     pub vel_increment: f64,
-    /// Its velocity observer's bandwidth, rad/s (0: the exact velocity).
+    /// Its velocity observer's bandwidth, rad/s.
     pub observer_bw: f64,
 }
 
@@ -267,6 +267,7 @@ pub const fn range(name: &'static str, min: f64, max: f64) -> Range {
 /// accepts one value above its 600 000 ticks/s hard limit; we stop at
 /// 10⁷); an observer bandwidth below 4000 rad/s keeps the 20 kHz PLL's
 /// discrete poles `(1 − bw Ts)` well inside the unit circle (bw Ts ≤ 0.2).
+/// Its lower end, [`OBSERVER_BW_MIN`], is a PLL that tracks at all.
 pub const RANGES: [Range; 18] = [
     range("m_o", 1e-6, 1e4),
     range("m_p", 1e-9, 1e4),
@@ -285,8 +286,22 @@ pub const RANGES: [Range; 18] = [
     range("vel_limit", 1e-3, 1e7),
     range("iq_limit", 1e-6, 60.0),
     range("vel_increment", 0.0, 1e7),
-    range("observer_bw", 0.0, 4000.0),
+    range("observer_bw", OBSERVER_BW_MIN, 4000.0),
 ];
+
+/// The slowest velocity observer the model takes (rad/s). The PLL's
+/// estimate lags the motion by `2/bw` under a steady acceleration, and
+/// its transients decay as `e^(−bw t)`: at 10 rad/s that is 0.2 s, as
+/// long as the paper's vertical jump holds −40 rad/s before its step to
+/// 200 rad/s. Slower, the driver's loop acts on a velocity from before
+/// the previous set-point, and the observer is slower than the loop it
+/// feeds (the firmware's own default gains close that loop on this
+/// pendulum at `K_t Kv / (m_p l_p²)` ≈ 8 rad/s): no driver is set up so,
+/// and what the model computes then is no driver's loop. Towards 0 it is
+/// a trap: at 1e-300 rad/s the PLL's gain `bw²` underflows to 0, the
+/// estimate never moves, and the loop runs open (the red team's, issue
+/// 10: the pendulum spun up and lifted the robot at 0.6 s).
+pub const OBSERVER_BW_MIN: f64 = 10.0;
 
 #[cfg(test)]
 mod tests {
@@ -335,6 +350,8 @@ mod tests {
     #[test]
     fn absurd_values_are_refused_by_name() {
         for (name, v) in [
+            ("observer_bw", 1e-300),
+            ("observer_bw", 0.0),
             ("g", 1e50),
             ("g", -1.0),
             ("g", 0.0),
