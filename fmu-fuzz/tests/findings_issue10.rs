@@ -29,7 +29,11 @@ fn a_vanishing_observer_bandwidth_is_refused_when_it_is_set() {
         }
         assert_eq!(s.set_integer("control_mode", 2), OK);
         s.init();
-        assert_eq!(s.real("observer_bw"), 350.0, "the refused values changed nothing");
+        assert_eq!(
+            s.real("observer_bw"),
+            350.0,
+            "the refused values changed nothing"
+        );
         assert_eq!(s.step(0.0, 1e-3), OK);
         s.free();
         // The minimum itself is a bandwidth the loop runs with.
