@@ -484,7 +484,13 @@ impl Emulator {
 
     /// Advances the driver and the wheel by `dt`; returns a heartbeat when
     /// one is due. The control periods inside run at `k · TS` of the
-    /// emulator's clock, each on the wheel's state at its start.
+    /// emulator's clock, each on the wheel's state at its start. A period
+    /// that starts at the tick's end (within rounding: the clock is
+    /// summed) runs with the next tick: its update takes effect just
+    /// after its start, as in the firmware (whose interrupt computes it
+    /// once the period has begun) and in the model's `control_mode = 2`,
+    /// so what a read at the end of this tick sees is the period that
+    /// ends there, and a set-point that comes in between takes part.
     pub fn tick(&mut self, dt: f64) -> Option<Frame> {
         let end = self.time + dt;
         self.time = end;
@@ -515,7 +521,7 @@ impl Emulator {
         }
         loop {
             let tk = self.periods as f64 * TS;
-            if tk > end + 1e-12 * end.max(1.0) {
+            if tk >= end - 1e-12 * end.max(1.0) {
                 break;
             }
             self.advance_plant_to(tk);
@@ -523,7 +529,13 @@ impl Emulator {
             self.control_period(ticks(o.psi), ticks(o.psi_dot));
             self.periods += 1;
         }
-        self.advance_plant_to(end);
+        // The wheel to the tick's end; where that is the next period's
+        // start (within the rounding of the summed clock), to that start
+        // exactly, so that ticks of every size turn the wheel through the
+        // same times and agree bit for bit.
+        let tk = self.periods as f64 * TS;
+        let due = (tk - end).abs() <= 1e-12 * end.max(1.0);
+        self.advance_plant_to(if due { tk } else { end });
         if !self.silent() && self.time - self.last_reply >= 1.0 {
             self.last_reply = self.time;
             let v = *b"emu0";

@@ -73,3 +73,47 @@ fn the_emulator_and_the_model_give_the_same_currents_for_the_same_readings() {
         "the current limit was reached ({limited} periods)"
     );
 }
+
+/// An emulator in closed loop on a set-point of `sp` ticks/s.
+fn running(sp: f32) -> Emulator {
+    let mut emu = Emulator::new(&FIRMWARES[0], 1, Params::default(), Faults::default());
+    emu.handle(&Frame::remote(emu.id(Ep::VelocityMode), 0));
+    let id = emu.id(Ep::VelSetpoint);
+    emu.handle(&Frame::data(id, &Value::F32(sp).encode()));
+    emu
+}
+
+#[test]
+fn at_a_period_boundary_the_emulator_reports_the_period_that_ends_there() {
+    // The model's convention (red team, issue 10; README, "The driver's
+    // velocity loop"): the update at t = k · TS takes effect just after t,
+    // as the firmware's interrupt computes it after the period starts. An
+    // emulator whose clock ends a tick on a boundary (within rounding: its
+    // clock is summed) reports the current of the period that ended there,
+    // the same as midway through it; ticks of any size agree at their
+    // common times. (It reported the next period's, computed at the tick's
+    // end.)
+    let mut halves = running(20_000.0);
+    for k in 1..=2000 {
+        halves.tick(TS / 2.0);
+        let inside = halves.iq_estimate();
+        halves.tick(TS / 2.0);
+        assert_eq!(halves.iq_estimate(), inside, "period {k}");
+    }
+    let per_ms = |dt: f64| {
+        let mut e = running(20_000.0);
+        let n = (1e-3 / dt).round() as usize;
+        (0..100)
+            .map(|_| {
+                for _ in 0..n {
+                    e.tick(dt);
+                }
+                e.iq_estimate()
+            })
+            .collect::<Vec<_>>()
+    };
+    let a = per_ms(TS);
+    for dt in [2.5e-4, 5e-4, 1e-3] {
+        assert_eq!(per_ms(dt), a, "ticks of {dt} s");
+    }
+}
