@@ -80,9 +80,7 @@ fn connecting_takes_every_declared_value() {
             watchdog,
             can_log: String::new(),
         };
-        connect(&s, wheelbot::sim::Config::default())
-            .err()
-            .expect("there is no such interface")
+        connect(&s, wheelbot::sim::Config::default()).expect_err("there is no such interface")
     };
     let (wlo, whi) = WATCHDOG_RANGE;
     let (nlo, nhi) = (i32::from(NODE_RANGE.0), i32::from(NODE_RANGE.1));

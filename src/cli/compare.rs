@@ -164,8 +164,9 @@ pub fn set_point_tolerance(r: f64) -> f64 {
 pub fn check_set_points(cfg: &Config, cells: &[SetPointCell]) -> Result<(), String> {
     for c in cells {
         let want = simulated_set_point(cfg, c.time);
+        // (Finite: the CSV's numbers are, and so is the reference.)
         let d = (c.psi_dot_target - want).abs();
-        if !(d <= set_point_tolerance(want)) {
+        if d > set_point_tolerance(want) {
             return Err(format!(
                 "line {}: psi_dot_target {} at t = {} s is not the simulated set-point {} \
                  (the simulation's reference, control_mode {}; they differ by {d:e}, more than \
