@@ -74,10 +74,7 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
             &["--reply-timeout", "5"],
             "--reply-timeout 5 must be within",
         ),
-        (
-            &["--watchdog", "0.001"],
-            "watchdog timeout 0.001 s must be within",
-        ),
+        (&["--watchdog", "0.001"], "--watchdog 0.001 must be within"),
         (&["--watchdog", "1000"], "--watchdog 1000 must be within"),
         (&["--max-missed", "0"], "max_missed 0 must be within"),
         // The red team's (issue 10): each was accepted, then failed (or
@@ -94,7 +91,8 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
             &["--rt-priority", "100"],
             "--rt-priority 100 must be within",
         ),
-        (&["--node", "0"], "node 0 is not a Tinymovr node id"),
+        (&["--node", "0"], "--node 0 must be within [1, 255]"),
+        (&["--node", "256"], "--node 256 must be within [1, 255]"),
         (&["--step", "1e-6"], "--step 1e-6 must be within [0.001"),
         (
             &["--reply-timeout", "1e-9"],
@@ -129,6 +127,92 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
     // A number too small for plain digits is written short.
     let (_, err) = hil_run(&["--step", "1e-300"]);
     assert!(err.contains("1e-300") && err.len() < 300, "{err}");
+}
+
+#[test]
+fn bad_emulator_options_are_bad_arguments() {
+    // Red team (issue 10): these were taken for a started run (exit 1 and
+    // a summary) or, for `nan`, `inf` and negative times, ran.
+    for (spec, says) in [
+        ("emulated:silent-after=abc", "`abc` must be a time"),
+        ("emulated:silent-after=nan", "`nan` must be a time"),
+        ("emulated:silent-after=NaN", "`NaN` must be a time"),
+        ("emulated:silent-after=inf", "`inf` must be a time"),
+        ("emulated:silent-after=-1", "`-1` must be a time"),
+        ("emulated:silent-after=", "`` must be a time"),
+        ("emulated:bogus=1", "unknown option `bogus`"),
+        ("emulated:silent-after", "unknown option `silent-after`"),
+        ("emulated:", "unknown option ``"),
+        ("emulated:silent-after=1,silent-after=2", "given twice"),
+        ("emulatedx", "unknown interface"),
+    ] {
+        let out = run_with(&["--interface", spec]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{spec}: {err}");
+        assert!(
+            err.contains(&format!("--interface {spec}")) && err.contains(says),
+            "{spec}: {err}"
+        );
+        assert!(
+            out.stdout.is_empty(),
+            "{spec}: a summary for a run that never started"
+        );
+    }
+    // The ends of what is allowed are not refused as arguments.
+    for spec in ["emulated:silent-after=0", "emulated:silent-after=1e300"] {
+        let out = run_with(&[
+            "--interface",
+            spec,
+            "--reply-timeout",
+            "0.01",
+            "--t-end",
+            "0.01",
+        ]);
+        assert_ne!(out.status.code(), Some(2), "{spec}");
+    }
+}
+
+#[test]
+fn the_node_and_watchdog_limits_are_the_drivers_one_statement_of_them() {
+    // Red team (issue 10): --watchdog said [0, 535], the driver's check
+    // 0.0164 s to 536.9 s, the FMU's hil_watchdog [0.001, 60]; --node and
+    // hil_node took 0, which the driver refuses. Each limit is now one
+    // constant (`wheelbot_hil::driver`), stated as such in the message and
+    // declared by the FMU (fmu/tests/hil_limits.rs); here hil-run takes
+    // exactly its ends and refuses what lies beyond.
+    use wheelbot_hil::driver::{NODE_RANGE, WATCHDOG_RANGE};
+    let (lo, hi) = WATCHDOG_RANGE;
+    // (A reply timeout short enough for the shortest watchdog.)
+    let quick = ["--reply-timeout", "0.005", "--max-missed", "3"];
+    let watchdog = |w: f64| {
+        let w = format!("{w:?}");
+        let mut a = vec!["--watchdog", w.as_str()];
+        a.extend(quick);
+        hil_run(&a)
+    };
+    for w in [lo, hi] {
+        let (code, err) = watchdog(w);
+        // Past the arguments: the bus was opened (and is missing).
+        assert_eq!(code, 1, "--watchdog {w:?}: {err}");
+        assert!(err.contains("no-such-can9"), "--watchdog {w:?}: {err}");
+    }
+    let says = format!("must be within [{lo}, {hi}]");
+    for w in [lo * (1.0 - 1e-12), hi * (1.0 + 1e-12), 0.0] {
+        let (code, err) = watchdog(w);
+        assert_eq!(code, 2, "--watchdog {w:?}: {err}");
+        assert!(err.contains(&says), "--watchdog {w:?}: {err} lacks {says}");
+    }
+    let (lo, hi) = NODE_RANGE;
+    for n in [lo, hi] {
+        let (code, err) = hil_run(&["--node", &n.to_string()]);
+        assert_eq!(code, 1, "--node {n}: {err}");
+    }
+    let says = format!("must be within [{lo}, {hi}]");
+    for n in [u32::from(lo) - 1, u32::from(hi) + 1] {
+        let (code, err) = hil_run(&["--node", &n.to_string()]);
+        assert_eq!(code, 2, "--node {n}: {err}");
+        assert!(err.contains(&says), "--node {n}: {err}");
+    }
 }
 
 #[test]
@@ -316,6 +400,95 @@ fn a_signal_during_connect_is_not_ignored() {
     summary(out.as_bytes());
 }
 
+/// A run that, left alone, goes on for seconds (the emulated driver
+/// answers; 3 s of steps).
+const LONG_RUN: [&str; 4] = ["--interface", "emulated", "--t-end", "3"];
+
+#[test]
+fn a_signal_at_the_very_start_still_gets_a_summary() {
+    // Red team (issue 10): a SIGINT or SIGTERM in the first milliseconds
+    // (before the handlers, or while connecting) ended hil-run with no
+    // summary. The earliest a signal can come that this program could
+    // ever see: sent right after spawn, to a child whose parent left the
+    // signals blocked across exec (so it waits, pending, for the program
+    // to take it). It must stop the run at once, with the summary and the
+    // signal's exit code; it was ignored (blocked for the whole run).
+    use std::os::unix::process::CommandExt;
+    for (sig, code) in [(libc::SIGTERM, 143), (libc::SIGINT, 130)] {
+        for _ in 0..3 {
+            let mut c = Command::new(env!("CARGO_BIN_EXE_hil-run"));
+            c.args(LONG_RUN)
+                .args(LENIENT)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped());
+            // SAFETY: between fork and exec only async-signal-safe calls
+            // (sigemptyset, sigaddset, sigprocmask) on a local set.
+            unsafe {
+                c.pre_exec(|| {
+                    let mut set: libc::sigset_t = std::mem::zeroed();
+                    libc::sigemptyset(&mut set);
+                    libc::sigaddset(&mut set, libc::SIGINT);
+                    libc::sigaddset(&mut set, libc::SIGTERM);
+                    libc::sigprocmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+                    Ok(())
+                });
+            }
+            let child = c.spawn().expect("hil-run runs");
+            kill(&child, sig);
+            let (st, out, err, took) = wait(child, Duration::from_secs(20));
+            assert_eq!(st, Some(code), "signal {sig}: {err}");
+            assert!(took < Duration::from_secs(2), "took {took:?}: {err}");
+            let s = summary(out.as_bytes());
+            assert!(
+                s["error"]
+                    .as_str()
+                    .unwrap()
+                    .starts_with("interrupted by SIG"),
+                "{s}"
+            );
+        }
+    }
+    // And with nothing blocked, the signal right after spawn and a few
+    // milliseconds later: the program either never ran (the signal came
+    // while the kernel and the dynamic loader started it, before any of
+    // its code: it ended by the signal, having written nothing, opened
+    // nothing) or it prints the summary with the signal's exit code.
+    // Never a run that started and ended without one.
+    use std::os::unix::process::ExitStatusExt;
+    let (mut before, mut summarised) = (0, 0);
+    for delay_us in [0u64, 0, 200, 500, 1000, 1500, 2000, 3000, 5000] {
+        let mut child = spawn(&LONG_RUN.iter().chain(&LENIENT).copied().collect::<Vec<_>>());
+        std::thread::sleep(Duration::from_micros(delay_us));
+        kill(&child, libc::SIGTERM);
+        let st = child.wait().unwrap();
+        let (mut out, mut err) = (String::new(), String::new());
+        child
+            .stdout
+            .take()
+            .unwrap()
+            .read_to_string(&mut out)
+            .unwrap();
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
+        if st.signal() == Some(libc::SIGTERM) {
+            assert!(
+                out.is_empty() && err.is_empty(),
+                "{delay_us} µs: {out} {err}"
+            );
+            before += 1;
+        } else {
+            assert_eq!(st.code(), Some(143), "{delay_us} µs: {err}");
+            summary(out.as_bytes());
+            summarised += 1;
+        }
+    }
+    eprintln!("{before} ended before the program ran, {summarised} with a summary");
+}
+
 #[test]
 fn unwritable_outputs_are_errors() {
     let run = |args: &[&str]| {
@@ -423,12 +596,48 @@ fn torque_mode_writes_the_reference_it_follows() {
     );
     let rows = csv_rows(&csv);
     assert_eq!(rows.len(), 100);
-    // The vertical jump's ramp, -2 rad/s² from 0, held over each step
-    // from its start (column 6: psi_dot_target).
-    for r in &rows[1..] {
-        let start = r[0] - 0.005;
-        assert!((r[6] - (-2.0 * start)).abs() < 1e-9, "{r:?}");
+    assert_set_points_are_the_reference_at_the_row_times(&rows);
+}
+
+/// Column 6, psi_dot_target, is what the simulation reports under that
+/// name at the same time (`wheelbot::sim::Outputs`: the reference the
+/// controller tracks at that instant), here the vertical jump's −2t at
+/// the row's time: the set-point the host sends at that time for the
+/// next step. (It was the one sent at the step's start, one step behind
+/// the simulation's: red team, issue 10.)
+fn assert_set_points_are_the_reference_at_the_row_times(rows: &[Vec<f64>]) {
+    use wheelbot::control::{Profile, Reference};
+    let reference = Reference::Profile(Profile::VerticalJump);
+    assert!(!rows.is_empty());
+    for r in rows {
+        assert_eq!(r[6], reference.value(r[0], 0.0), "row {r:?}");
     }
+}
+
+#[test]
+fn velocity_mode_writes_the_set_point_at_the_rows_time() {
+    let csv = tmp("velocity.csv");
+    let mut a = vec![
+        "--interface",
+        "emulated",
+        "--step",
+        "0.005",
+        "--t-end",
+        "0.1",
+        "--csv",
+        csv.to_str().unwrap(),
+    ];
+    a.extend(LENIENT);
+    let out = run_with(&a);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = csv_rows(&csv);
+    assert_eq!(rows.len(), 20);
+    assert_set_points_are_the_reference_at_the_row_times(&rows);
 }
 
 #[test]

@@ -9,7 +9,11 @@
 //! arguments (nothing sent, no summary), 3 an output (CSV, CAN log,
 //! stdout) could not be written, 130 SIGINT, 143 SIGTERM, 129 SIGHUP
 //! (IDLE sent, log flushed, summary printed; a second signal changes
-//! nothing: the first already ends every wait within a few ms).
+//! nothing: the first already ends every wait within a few ms). A signal
+//! is held from the program's first instruction until its handler is in
+//! place (before the arguments are parsed); one that comes while the
+//! kernel and the dynamic loader start the program ends it, having done
+//! nothing.
 
 use clap::{Parser, ValueEnum};
 use std::io::Write;
@@ -53,8 +57,9 @@ struct Args {
     /// an emulated driver in this process, on an in-memory wire (tests).
     #[arg(long)]
     interface: String,
+    /// The driver's CAN node id (1..=255).
     #[arg(long, default_value_t = 1)]
-    node: u8,
+    node: u32,
     #[arg(long, value_enum, default_value = "vertical-jump")]
     reference: Ref,
     #[arg(long, value_enum, default_value = "velocity")]
@@ -133,6 +138,18 @@ fn num(x: f64) -> String {
 }
 
 fn check_args(a: &Args) -> Result<(), String> {
+    let (lo, hi) = wheelbot_hil::driver::NODE_RANGE;
+    if !(u32::from(lo)..=u32::from(hi)).contains(&a.node) {
+        return Err(format!(
+            "--node {} must be within {} (the firmware's CAN ids)",
+            a.node,
+            wheelbot_hil::driver::range_text(lo, hi)
+        ));
+    }
+    if let Some(spec) = a.interface.strip_prefix("emulated") {
+        wheelbot_hil::emulator_runner::parse_spec(spec)
+            .map_err(|e| format!("--interface {}: {e}", a.interface))?;
+    }
     let within = |name: &str, x: f64, min: f64, max: f64| {
         if x.is_finite() && x >= min && x <= max {
             Ok(())
@@ -157,7 +174,9 @@ fn check_args(a: &Args) -> Result<(), String> {
             num(n)
         ));
     }
-    within("watchdog", a.watchdog, 0.0, 535.0)?;
+    let (wd_lo, wd_hi) = wheelbot_hil::driver::WATCHDOG_RANGE;
+    within("watchdog", a.watchdog, wd_lo, wd_hi)
+        .map_err(|e| format!("{e} ({})", wheelbot_hil::driver::WATCHDOG_RANGE_WHY))?;
     // The driver hears from us once a step: a step as long as its watchdog
     // (as the firmware counts it, rounded down to its ticks) trips it
     // between two steps. Half of it leaves a step's lateness a margin.
@@ -188,6 +207,11 @@ fn check_args(a: &Args) -> Result<(), String> {
     Ok(())
 }
 
+/// The node id, once [`check_args`] has checked it.
+fn node(a: &Args) -> u8 {
+    u8::try_from(a.node).expect("check_args takes only 1..=255")
+}
+
 /// The signals that stop a run with IDLE: Ctrl-C, `kill`, and a closed
 /// terminal (an ssh session that drops).
 const SIGNALS: [i32; 3] = [
@@ -202,11 +226,12 @@ fn open_bus(
     emulated: &mut Option<wheelbot_hil::emulator_runner::Background>,
 ) -> Result<Box<dyn wheelbot_hil::transport::Bus>, String> {
     if let Some(spec) = a.interface.strip_prefix("emulated") {
-        let (bus, emu) = wheelbot_hil::emulator_runner::Background::start(a.node, spec)?;
+        let faults = wheelbot_hil::emulator_runner::parse_spec(spec)?;
+        let (bus, emu) = wheelbot_hil::emulator_runner::Background::start(node(a), faults);
         *emulated = Some(emu);
         return Ok(Box::new(bus));
     }
-    let filter = (u32::from(a.node) << 21, 0xFF << 21);
+    let filter = (u32::from(node(a)) << 21, 0xFF << 21);
     SocketBus::open(&a.interface, &[filter])
         .map(|b| Box::new(b) as Box<dyn wheelbot_hil::transport::Bus>)
         .map_err(|e| format!("{}: {e}", a.interface))
@@ -289,7 +314,7 @@ fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure
     check_args(a).map_err(Failure::args)?;
     let p = Params::default();
     let opts = ConnectOptions {
-        node: a.node,
+        node: node(a),
         reply_timeout: Duration::from_secs_f64(a.reply_timeout),
         max_missed: a.max_missed,
         watchdog: Duration::from_secs_f64(a.watchdog),
@@ -387,12 +412,10 @@ fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure
         if hil.terminated() || done >= steps {
             break Ok(());
         }
-        let mut target = None;
         if a.control == Control::Torque {
             // The paper's proportional law on the measured rate.
             let o = hil.outputs();
             let r = reference.value(o.time, 0.0);
-            target = Some(r);
             let tau = p.k_p * (r - o.psi_dot);
             let set = hil.set_inputs(Inputs {
                 tau_cmd: tau,
@@ -431,8 +454,15 @@ fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure
                 o.phi,
                 o.psi,
                 o.psi_dot,
-                // Torque mode: the reference the host's law followed.
-                target.unwrap_or(o.psi_dot_target),
+                // As the simulation's output of that name: the reference
+                // at the row's time (in torque mode the one the host's
+                // law takes for the next step; the plant says 0, as the
+                // simulation's torque mode does).
+                if a.control == Control::Torque {
+                    reference.value(o.time, 0.0)
+                } else {
+                    o.psi_dot_target
+                },
                 o.i_q,
                 o.tau,
                 o.lambda_2,
@@ -504,8 +534,43 @@ fn run(a: &Args, signal: &Arc<AtomicUsize>) -> Result<serde_json::Value, Failure
     }
 }
 
-fn main() {
-    let a = Args::parse();
+/// The signals' set, for the process's mask.
+fn signal_set() -> libc::sigset_t {
+    // SAFETY: sigemptyset initialises the set before sigaddset uses it.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        for sig in SIGNALS {
+            libc::sigaddset(&mut set, sig);
+        }
+        set
+    }
+}
+
+/// Blocks the stop signals as soon as the program runs, before Rust's own
+/// start-up and `main` (an ELF constructor, run by the dynamic loader once
+/// the libraries are loaded): one that arrives between here and
+/// [`catch_signals`] is held pending and then handled, instead of ending
+/// the process by its default action with no summary (red team, issue 10:
+/// a SIGTERM in the first milliseconds of a run). Only the kernel's exec
+/// and the loader's work come before this.
+extern "C" fn block_signals_early() {
+    let set = signal_set();
+    // SAFETY: a plain sigprocmask on an initialised set; single-threaded.
+    unsafe {
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+    }
+}
+
+#[used]
+#[link_section = ".init_array"]
+static BLOCK_SIGNALS_EARLY: extern "C" fn() = block_signals_early;
+
+/// Installs the stop flag's handlers, then unblocks the signals: a signal
+/// that came before (held pending since [`block_signals_early`], or by a
+/// mask the parent left blocked across exec) is delivered to the handler
+/// now, not left for never.
+fn catch_signals() -> Arc<AtomicUsize> {
     let signal = Arc::new(AtomicUsize::new(0));
     for sig in SIGNALS {
         // The first and any later one ask the run to stop (the waits for
@@ -514,6 +579,21 @@ fn main() {
         signal_hook::flag::register_usize(sig, signal.clone(), sig as usize)
             .expect("signal handler");
     }
+    let set = signal_set();
+    // SAFETY: an initialised set and the calling thread's mask (the only
+    // thread yet; the threads started later inherit it).
+    unsafe {
+        libc::pthread_sigmask(libc::SIG_UNBLOCK, &set, std::ptr::null_mut());
+    }
+    signal
+}
+
+fn main() {
+    // Before the arguments are parsed: a signal during that is seen by the
+    // run (a run that starts prints a summary); with bad arguments nothing
+    // starts and the exit code is 2 as always.
+    let signal = catch_signals();
+    let a = Args::parse();
     let (summary, code, message) = match run(&a, &signal) {
         Ok(s) => (Some(s), 0, None),
         Err(f) => (f.summary, f.code, Some(f.message)),
