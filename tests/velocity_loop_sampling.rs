@@ -52,7 +52,6 @@ fn bits(o: &Outputs) -> Vec<u64> {
 }
 
 #[test]
-#[ignore = "needs the stepper change of issue 10 finding 1 in src/sim (see the branch's report)"]
 fn outputs_at_shared_times_do_not_depend_on_the_step_that_reached_them() {
     // 0.3 s of the vertical jump's ramp: the current changes every period.
     let n = 300;
@@ -84,7 +83,6 @@ fn outputs_at_shared_times_do_not_depend_on_the_step_that_reached_them() {
 }
 
 #[test]
-#[ignore = "needs the stepper change of issue 10 finding 1 in src/sim (see the branch's report)"]
 fn the_current_at_a_boundary_is_the_one_of_the_period_that_ends_there() {
     // Midway through period k − 1 nothing is ambiguous; at its end (the
     // boundary k · TS, reached by any grid) the current is still its own.

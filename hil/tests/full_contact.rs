@@ -43,9 +43,13 @@ fn hil_bodies_land_slip_and_jump_again() {
             let o = hil.outputs();
             // The friction loss never falls: the slip direction always agrees
             // with the contact point's motion (a measured, noisy psi'' once
-            // turned a slip back the instant it began, unseen).
+            // turned a slip back the instant it began, unseen, and the loss
+            // fell through the whole slip). It is integrated, so it may dip
+            // by the integrator's error: at most a few steps' tolerance,
+            // rtol (1 + F) each (seen: 1e-10 J, where a slip ends).
+            let rtol = Config::default().rtol;
             assert!(
-                o.friction_loss >= last_f,
+                o.friction_loss >= last_f - 10.0 * rtol * (1.0 + last_f),
                 "t = {}: friction loss {} -> {}",
                 o.time,
                 last_f,

@@ -32,6 +32,16 @@ impl Stepper {
         t >= self.next_period_time() - 1e-12 * t.abs().max(1.0)
     }
 
+    /// `t` is, within the rounding `period_due` allows, the start of the
+    /// next period: a communication time there is that boundary, and the
+    /// outputs there are those of the period that ends there (the update
+    /// takes effect after `t`, with the inputs set at `t`), whichever grid
+    /// of communication times reached it.
+    pub(super) fn at_next_period(&self, t: f64) -> bool {
+        self.cfg.control == crate::control::ControlMode::Velocity
+            && (t - self.next_period_time()).abs() <= 1e-12 * t.abs().max(1.0)
+    }
+
     /// One period of the driver at the current point: the encoder reads
     /// the model's `psi`, the loop gives the current held until the next
     /// period. A torque step is a time event: the contact may change at

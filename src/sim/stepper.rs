@@ -321,8 +321,11 @@ impl Stepper {
 
     /// Outputs at the current communication time.
     pub fn outputs(&self) -> Outputs {
-        if self.cur.t <= self.t_comm {
-            return self.outputs_at_point(&self.cur);
+        if self.cur.t <= self.t_comm || self.comm_at_period_start() {
+            // (At the caller's time: within rounding of the point's.)
+            let mut o = self.outputs_at_point(&self.cur);
+            o.time = self.t_comm;
+            return o;
         }
         let last = self
             .last
@@ -374,6 +377,14 @@ impl Stepper {
         let budget_end = self.attempts().saturating_add(self.cfg.max_steps);
         let mut complete = true;
         while !self.cur.ended && self.cur.t < target {
+            // Velocity mode: a target within rounding of the period that
+            // starts here is this boundary (a grid `i h` just past it):
+            // the period begins with the next advance, with the inputs
+            // set then, so the outputs at the target are those of the
+            // period that ends here, as on any other grid.
+            if self.period_due() && self.at_next_period(target) {
+                break;
+            }
             match self.take_step(budget_end) {
                 Ok(true) => {}
                 Ok(false) => {
@@ -398,6 +409,14 @@ impl Stepper {
             terminated,
             complete: complete || terminated,
         })
+    }
+
+    /// Velocity mode: the integrator stands at the start of a period not
+    /// yet begun, and the communication time is that boundary within
+    /// rounding (a grid `i h` just short of it), with no event between:
+    /// the outputs are the point's, those of the period that ends there.
+    fn comm_at_period_start(&self) -> bool {
+        self.period_due() && self.at_next_period(self.t_comm) && self.reported == self.events.len()
     }
 
     /// Step attempts so far (the budget of `advance` counts these).
@@ -967,7 +986,10 @@ impl Stepper {
                         && l.dense.t1() >= self.t_comm => {}
                 _ => return bad("no step covers the communication time"),
             }
-        } else if self.cur.t < self.t_comm && !self.cur.ended {
+        } else if self.cur.t < self.t_comm
+            && !self.cur.ended
+            && !(self.period_due() && self.at_next_period(self.t_comm))
+        {
             return bad("the integrator is behind the communication time");
         }
         let (a, b) = self.new_events;
