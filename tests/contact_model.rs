@@ -474,3 +474,45 @@ fn a_frictionless_floor_carries_no_friction() {
         }
     }
 }
+
+/// Red team: with `v_bounce = 1` a slip reversal at t ≈ 6.8646 s was
+/// followed at once by a second one back, and the hoop then slid backward
+/// for 5 ms under the forward slip's friction (the loss fell by 0.027 J).
+/// In every slipping row the friction opposes the contact point's motion
+/// (`lambda_1 = mu lambda_2 sign(v_c)`), and the friction loss never falls,
+/// for bounce thresholds that send the run through many different slips.
+#[test]
+fn friction_opposes_every_slide_after_every_reversal() {
+    for v_bounce in [0.01, 0.1, 0.3, 0.6, 1.0] {
+        let cfg = Config {
+            params: Params {
+                v_bounce,
+                ..Params::default()
+            },
+            ..full(Profile::VerticalJump, 1e-9)
+        };
+        let tr = trace(cfg, 8.0);
+        let mut slipping_rows = 0;
+        for (_, o) in &tr {
+            if o.phase == Phase::Slipping && o.v_slip.abs() > 1e-6 {
+                slipping_rows += 1;
+                assert!(
+                    o.lambda_1 * o.v_slip > 0.0,
+                    "v_bounce {v_bounce}, t = {}: lambda_1 {} while v_slip {}",
+                    o.time,
+                    o.lambda_1,
+                    o.v_slip
+                );
+            }
+        }
+        assert!(slipping_rows > 10, "v_bounce {v_bounce}: the run slips");
+        for w in tr.windows(2) {
+            let (a, b) = (w[0].1.friction_loss, w[1].1.friction_loss);
+            assert!(
+                b >= a - 1e-8 * (1.0 + a),
+                "v_bounce {v_bounce}, t = {}: friction loss {a} -> {b}",
+                w[1].1.time
+            );
+        }
+    }
+}

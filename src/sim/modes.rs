@@ -250,7 +250,7 @@ impl Stepper {
                         // (a tangency between samples). The slip goes the
                         // way the point moves.
                         self.cur.mode.contact = Contact::Slipping { forward };
-                        self.record(EventKind::SlipReversal);
+                        self.reverse_slip();
                     } else if !self.slip_direction_holds(mode, seg) {
                         // A new torque (a time event) can turn the contact
                         // point back the instant it started to slide, when
@@ -284,7 +284,7 @@ impl Stepper {
         let p = &self.cfg.params;
         let y = &self.cur.y;
         let v_c = dynamics::contact_velocity(p, y);
-        (mode.contact.sigma() * v_c < -slip_zero(p, y)).then_some(v_c > 0.0)
+        (mode.contact.sigma() * v_c < -at_rest(p, y)).then_some(v_c > 0.0)
     }
 
     /// The slip direction agrees with the contact point's motion: it
@@ -295,7 +295,7 @@ impl Stepper {
         let y = &self.cur.y;
         let sigma = mode.contact.sigma();
         let v = sigma * dynamics::contact_velocity(p, y);
-        let tiny = slip_zero(p, y);
+        let tiny = at_rest(p, y);
         if v > tiny {
             return true;
         }
@@ -378,9 +378,18 @@ impl Stepper {
         let was = self.cur.mode.contact;
         self.cur.mode.contact = Contact::Slipping { forward };
         if self.cur.mode.contact != was {
-            self.record(EventKind::SlipReversal);
+            self.reverse_slip();
         }
         Ok(())
+    }
+
+    /// The slip has just changed direction: its slip-end function is a new
+    /// one (the other sign of `v_c`), which starts well away from its root,
+    /// so the exemption of the event just located must not carry over to
+    /// it (it hid the crossing when the contact point turned back at once).
+    fn reverse_slip(&mut self) {
+        self.cur.just = None;
+        self.record(EventKind::SlipReversal);
     }
 
     /// The hoop reaches the ground. The paper's model ends the run here;
@@ -498,6 +507,16 @@ impl Stepper {
 #[inline]
 fn slip_zero(p: &crate::physics::Params, y: &State) -> f64 {
     1e-9 + 1e-12 * (y[ix::X_D].abs() + p.r * y[ix::PHI_D].abs())
+}
+
+/// A contact point this slow is at rest for deciding which way it slides.
+/// A slip-end event is located where `|v_c|` is `slip_zero` (to rounding),
+/// so the point stands at about that speed just after it: judging its
+/// direction by that speed (instead of by the friction it needs) turned a
+/// reversal straight back.
+#[inline]
+fn at_rest(p: &crate::physics::Params, y: &State) -> f64 {
+    2.0 * slip_zero(p, y)
 }
 
 #[cfg(test)]
