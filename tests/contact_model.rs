@@ -74,7 +74,12 @@ fn energy_balance_holds_through_slips_impacts_and_flights() {
         .map(|o| (o.energy_balance() - e0).abs())
         .fold(0.0, f64::max);
     eprintln!("energy balance: worst drift {worst:e} J over 8 s");
-    assert!(worst < 1e-8, "energy − work + losses drifts by {worst:e} J");
+    // The README's figure at rtol = 1e-12 (a stick used to set the slip
+    // speed to zero by editing x' alone, a 1e-9 J step each time).
+    assert!(
+        worst < 1e-10,
+        "energy − work + losses drifts by {worst:e} J"
+    );
     let last = out.last().unwrap();
     assert!(last.friction_loss > 0.0 && last.impact_loss > 0.0);
     // Both losses only ever grow (friction power is never positive, an

@@ -368,9 +368,7 @@ impl Stepper {
         let a = dynamics::rolling(&p, &self.cur.y, tau);
         if a.lambda_1.abs() <= p.mu * a.lambda_2 {
             self.cur.mode.contact = Contact::Rolling;
-            // The root is located to EVENT_TOL; make the contact point's
-            // velocity exactly zero, as rolling requires.
-            self.cur.y[ix::X_D] = p.r * self.cur.y[ix::PHI_D];
+            self.come_to_rest();
             self.record(EventKind::Stick);
             return Ok(());
         }
@@ -381,6 +379,30 @@ impl Stepper {
             self.reverse_slip();
         }
         Ok(())
+    }
+
+    /// Rolling begins: the contact point's velocity left at the located
+    /// root (about `slip_zero`) is removed by the friction impulse that
+    /// brings it to rest, not by setting `x'` alone, which would change the
+    /// whole body's momentum and its energy by about `m x' δv` (1e-9 J, seen
+    /// as steps of the energy balance at every stick). The impulse
+    /// `P = −W⁻¹ v` dissipates `½ vᵀ W⁻¹ v = −½ P·v` (about 1e-18 J),
+    /// booked as friction.
+    fn come_to_rest(&mut self) {
+        let p = self.cfg.params;
+        let y = self.cur.y;
+        let w = impact::inverse_mass(&p, &y);
+        let (v_t, v_n) = (dynamics::contact_velocity(&p, &y), y[ix::Y_D]);
+        let det = w.tt * w.nn - w.tn * w.tn;
+        let p_t = (-v_t * w.nn + v_n * w.tn) / det;
+        let p_n = (-v_n * w.tt + v_t * w.tn) / det;
+        let mut y1 = impact::apply_impulse(&p, &y, p_t, p_n);
+        // At rest exactly, as rolling requires (the impulse gives it to
+        // rounding).
+        y1[ix::X_D] = p.r * y1[ix::PHI_D];
+        y1[ix::Y_D] = 0.0;
+        y1[ix::FRICTION] += (-0.5 * (p_t * v_t + p_n * v_n)).max(0.0);
+        self.cur.y = y1;
     }
 
     /// The slip has just changed direction: its slip-end function is a new
