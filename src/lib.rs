@@ -14,3 +14,4 @@ pub mod design;
 pub mod integrator;
 pub mod physics;
 pub mod sim;
+pub mod text_file;

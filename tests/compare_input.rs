@@ -161,3 +161,123 @@ fn two_ways_of_setting_the_same_thing_are_refused() {
         assert!(err.contains(says), "{extra:?}: {err}");
     }
 }
+
+/// Red team, second round: a device or a FIFO given as the HIL CSV hung
+/// compare (reading `/dev/zero` filled memory); both are refused at once.
+#[test]
+fn a_device_or_a_fifo_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("fifo");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success());
+    for path in [Path::new("/dev/zero"), fifo.as_path()] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+            .args(["compare", "--hil", path.to_str().unwrap()])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let t0 = std::time::Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break Some(s);
+            }
+            if t0.elapsed() > std::time::Duration::from_secs(20) {
+                child.kill().unwrap();
+                child.wait().unwrap();
+                break None;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let status =
+            status.unwrap_or_else(|| panic!("{}: still reading after 20 s", path.display()));
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(2), "{}: {err}", path.display());
+        assert!(err.contains("not a regular file"), "{err}");
+    }
+}
+
+/// Red team: `--plot` or `--summary-json` naming the input replaced the
+/// HIL run's CSV; two outputs naming one file overwrote each other.
+#[test]
+fn no_output_may_overwrite_the_input_or_another_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = simulated_run(dir.path());
+    let before = std::fs::read(&run).unwrap();
+    let run_s = run.to_str().unwrap();
+    let other = dir.path().join("out.x");
+    let other_s = other.to_str().unwrap();
+    let dotted = format!("{}/./run.csv", dir.path().display());
+    for (extra, says) in [
+        (vec!["--plot", run_s], "--plot"),
+        (vec!["--summary-json", run_s], "--summary-json"),
+        (vec!["--plot", &dotted], "--plot"),
+        (
+            vec!["--plot", other_s, "--summary-json", other_s],
+            "is also --plot",
+        ),
+    ] {
+        let (code, err) = compare(&run, &extra);
+        assert_eq!(code, Some(2), "{extra:?}: {err}");
+        assert!(err.contains(says), "{extra:?}: {err}");
+        assert_eq!(
+            std::fs::read(&run).unwrap(),
+            before,
+            "{extra:?}: the input changed"
+        );
+        assert!(!other.exists(), "{extra:?}");
+    }
+}
+
+/// Red team: a second row at the same time with another psi_dot was
+/// dropped without a word (a 5 rad/s difference vanished); a repeated
+/// column name picked the first; a time before the start was counted.
+#[test]
+fn rows_and_columns_that_cannot_be_one_run_are_refused_by_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = simulated_run(dir.path());
+    let text = std::fs::read_to_string(&run).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let header = lines[0].clone();
+    let cols: Vec<&str> = header.split(',').collect();
+    let cv = cols.iter().position(|c| *c == "psi_dot").unwrap();
+    // Line 50 (1-based) repeated with psi_dot + 5.
+    let mut dup: Vec<String> = lines[49].split(',').map(String::from).collect();
+    let v: f64 = dup[cv].parse().unwrap();
+    dup[cv] = (v + 5.0).to_string();
+    let mut with_dup = lines.clone();
+    with_dup.insert(50, dup.join(","));
+    let f = dir.path().join("dup.csv");
+    std::fs::write(&f, with_dup.join("\n") + "\n").unwrap();
+    let (code, err) = compare(&f, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("line 51") && err.contains("another psi_dot"),
+        "{err}"
+    );
+    // The same row repeated exactly is an event row: accepted.
+    let mut same = lines.clone();
+    same.insert(50, lines[49].clone());
+    std::fs::write(&f, same.join("\n") + "\n").unwrap();
+    let (code, err) = compare(&f, &[]);
+    assert_eq!(code, Some(0), "{err}");
+    // A header naming psi_dot twice.
+    let mut twice = lines.clone();
+    twice[0] = header.replacen(",x,", ",psi_dot,", 1);
+    assert_ne!(twice[0], header);
+    std::fs::write(&f, twice.join("\n") + "\n").unwrap();
+    let (code, err) = compare(&f, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("`psi_dot` twice"), "{err}");
+    // A row before the start.
+    let mut early: Vec<String> = lines[1].split(',').map(String::from).collect();
+    early[0] = "-0.001".into();
+    lines.insert(1, early.join(","));
+    std::fs::write(&f, lines.join("\n") + "\n").unwrap();
+    let (code, err) = compare(&f, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("line 2") && err.contains("before the run's start"),
+        "{err}"
+    );
+}

@@ -66,6 +66,11 @@ pub struct HilCsv {
 /// Reads the CSV by its header's names (any column order; extra columns
 /// are ignored). Every value must be a finite number and `phase` one of
 /// the interface's codes (0, 1, 2).
+/// The largest HIL CSV `compare` reads (256 MiB, some 6 million rows of
+/// `hil-run`'s: hours at 1 kHz): a device or a runaway file is refused
+/// instead of filling memory.
+pub const MAX_HIL_CSV_BYTES: u64 = 256 << 20;
+
 pub fn read_hil_csv(text: &str) -> Result<HilCsv, String> {
     let mut lines = text
         .lines()
@@ -73,6 +78,12 @@ pub fn read_hil_csv(text: &str) -> Result<HilCsv, String> {
         .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
     let (_, header) = lines.next().ok_or("empty CSV")?;
     let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    // A name twice would leave which column is meant to chance.
+    for (i, n) in names.iter().enumerate() {
+        if names[..i].contains(n) {
+            return Err(format!("the header names the column `{n}` twice"));
+        }
+    }
     let col = |n: &str| {
         names
             .iter()
@@ -115,13 +126,32 @@ pub fn read_hil_csv(text: &str) -> Result<HilCsv, String> {
             time: row.time,
             psi_dot_target: num(cr)?,
         });
+        if row.time < 0.0 {
+            return Err(format!(
+                "line {}: time {} is before the run's start",
+                i + 1,
+                f[ct]
+            ));
+        }
         match rows.last() {
             Some(r) if row.time < r.time => {
                 return Err(format!("line {}: time goes back", i + 1));
             }
             // A repeated time (an event row on the grid): the first row
-            // stands for it.
-            Some(r) if row.time == r.time => {}
+            // stands for it. psi_dot is continuous, so a second row at the
+            // same instant must agree on it (I_q and the phase may jump at
+            // an event); one that does not is not the same run.
+            Some(r) if row.time == r.time => {
+                if row.psi_dot != r.psi_dot {
+                    return Err(format!(
+                        "line {}: a second row at time {} with another psi_dot ({} against {})",
+                        i + 1,
+                        f[ct],
+                        row.psi_dot,
+                        r.psi_dot
+                    ));
+                }
+            }
             _ => rows.push(row),
         }
     }
@@ -408,9 +438,39 @@ pub fn config_from(args: &CompareArgs) -> Result<Config, String> {
     Ok(cfg)
 }
 
+/// Two paths that name one file (as given, or once resolved).
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    a == b
+        || matches!(
+            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
+}
+
 pub fn run(args: &CompareArgs) -> Result<(), String> {
+    // No output may overwrite the input or the other output.
+    let summary = args
+        .summary_json
+        .as_deref()
+        .filter(|s| *s != "-")
+        .map(std::path::Path::new);
+    let outputs = [
+        ("--plot", args.plot.as_deref()),
+        ("--summary-json", summary),
+    ];
+    for (i, (name, p)) in outputs.iter().enumerate() {
+        let Some(p) = p else { continue };
+        if same_file(p, &args.hil) {
+            return Err(format!("{name} {} is the --hil input", p.display()));
+        }
+        for (other, q) in &outputs[..i] {
+            if q.is_some_and(|q| same_file(p, q)) {
+                return Err(format!("{name} {} is also {other}", p.display()));
+            }
+        }
+    }
     let cfg = config_from(args)?;
-    let text = std::fs::read_to_string(&args.hil)
+    let text = crate::text_file::read_regular(&args.hil, MAX_HIL_CSV_BYTES, "a HIL run's CSV")
         .map_err(|e| format!("--hil {}: {e}", args.hil.display()))?;
     let at = |e: String| format!("--hil {}: {e}", args.hil.display());
     let csv = read_hil_csv(&text).map_err(at)?;
@@ -419,11 +479,11 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
     if let Some(p) = &args.plot {
         plot(&c, p)?;
     }
-    let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.4}"));
+    let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.4} s"));
     eprintln!(
         "{} rows ({} after the simulation's end not compared): psi_dot max |HIL − sim| {:.4} \
-         rad/s (rms {:.4}); I_q max {:.4} A (rms {:.4}); lift-off HIL {} s, simulation {} s, \
-         difference {} s",
+         rad/s (rms {:.4}); I_q max {:.4} A (rms {:.4}); lift-off HIL {}, simulation {}, \
+         difference {}",
         c.rows,
         c.rows_not_compared,
         c.max_abs_psi_dot,

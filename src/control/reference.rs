@@ -122,39 +122,8 @@ impl Table {
     /// so a FIFO (whose open would wait for a writer) or a device is
     /// refused at once, and no check-then-open race lets one through.
     pub fn read_file(path: &std::path::Path) -> Result<Table, TableError> {
-        use std::io::Read;
-        let mut open = std::fs::OpenOptions::new();
-        open.read(true);
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::OpenOptionsExt;
-            open.custom_flags(libc::O_NONBLOCK);
-        }
-        let f = open.open(path).map_err(|e| io_error(e.to_string()))?;
-        let md = f.metadata().map_err(|e| io_error(e.to_string()))?;
-        if !md.is_file() {
-            return Err(io_error(
-                "not a regular file (a FIFO, a device or a directory): a reference table is read from a file".into(),
-            ));
-        }
-        let too_big = || {
-            io_error(format!(
-                "larger than {MAX_TABLE_BYTES} bytes, the most a reference table may have"
-            ))
-        };
-        if md.len() > MAX_TABLE_BYTES {
-            return Err(too_big());
-        }
-        // A file may grow while read (or report a wrong size, like /proc):
-        // never read more than one byte past the bound.
-        let mut buf = Vec::new();
-        f.take(MAX_TABLE_BYTES + 1)
-            .read_to_end(&mut buf)
-            .map_err(|e| io_error(e.to_string()))?;
-        if buf.len() as u64 > MAX_TABLE_BYTES {
-            return Err(too_big());
-        }
-        let text = String::from_utf8(buf).map_err(|_| io_error("not UTF-8 text".into()))?;
+        let text = crate::text_file::read_regular(path, MAX_TABLE_BYTES, "a reference table")
+            .map_err(io_error)?;
         Table::parse_csv(&text)
     }
 
