@@ -117,9 +117,10 @@ pub fn connect(s: &HilSettings, cfg: Config) -> Result<HilHandle, String> {
         // timeout shrinks for a short one (16 ms at the shortest: 5.5 ms,
         // against the driver's ~0.5 ms to answer), and every hil_watchdog
         // the model description declares can be used.
-        reply_timeout: defaults
-            .reply_timeout
-            .min(watchdog / defaults.max_missed.max(1)),
+        reply_timeout: defaults.reply_timeout.min(
+            Duration::from_secs_f64(wheelbot_hil::driver::counted_watchdog(s.watchdog))
+                / defaults.max_missed.max(1),
+        ),
         current_limit: p.tau_max / p.k_t,
         current_mode: cfg.control == wheelbot::control::ControlMode::Torque,
         ..defaults

@@ -81,6 +81,13 @@ impl Default for ConnectOptions {
 /// back rounded down to a count of these).
 pub const WATCHDOG_TICK_HZ: f64 = 4e6 / 32768.0;
 
+/// A watchdog timeout as the firmware counts it: its ticks, rounded down.
+pub fn counted_watchdog(secs: f64) -> f64 {
+    // A timeout written as a whole number of ticks in decimal (0.016384 s
+    // is 2) must not lose one to the product's rounding.
+    (secs * WATCHDOG_TICK_HZ * (1.0 + 1e-12)).floor() / WATCHDOG_TICK_HZ
+}
+
 /// The driver's watchdog timeouts a host may ask for (s): what the
 /// firmware's 16-bit counter holds, at least 2 of its ticks (one tick
 /// could trip between any two frames). The one statement of this limit:
@@ -148,10 +155,13 @@ impl ConnectOptions {
         // the watchdog timeout (and `Tinymovr` stops sending at that
         // timeout in any case).
         let blind = self.reply_timeout.as_secs_f64() * f64::from(self.max_missed);
-        if blind > wd * (1.0 + 1e-9) {
+        // The watchdog as the firmware counts it (its ticks, rounded down).
+        let counted = counted_watchdog(wd);
+        if blind > counted * (1.0 + 1e-9) {
             return bad(format!(
-                "reply timeout {:?} x max_missed {} = {blind} s exceeds the watchdog timeout {wd} s: \
-                 the host's requests would keep the driver in closed loop that long without a reply",
+                "reply timeout {:?} x max_missed {} = {blind} s exceeds the watchdog timeout {wd} s \
+                 ({counted} s as the firmware counts it): the host's requests would keep the \
+                 driver in closed loop that long without a reply",
                 self.reply_timeout, self.max_missed
             ));
         }

@@ -70,6 +70,33 @@ fn bad_settings_are_refused_before_the_bus_is_opened() {
         (&["--step", "0.1"], "longer than half the driver's watchdog"),
         (&["--t-end=-1"], "--t-end -1 must be within"),
         (&["--max-lateness", "0"], "--max-lateness 0 must be within"),
+        // Red team: the firmware counts the default 0.1 s as 0.098304 s, so
+        // a lateness bound of 0.1 s was later than the watchdog itself.
+        (&["--max-lateness", "0.1"], "as the firmware counts it"),
+        (
+            &["--max-lateness", "0.0983041"],
+            "--max-lateness 0.0983041 must be within",
+        ),
+        (
+            &[
+                "--reply-timeout",
+                "0.1",
+                "--max-missed",
+                "1",
+                "--watchdog",
+                "0.1",
+            ],
+            "as the firmware counts it",
+        ),
+        // Red team: one file for both tore the CAN log (an audit record).
+        (
+            &["--csv", "/tmp/same.out", "--can-log", "/tmp/same.out"],
+            "one file",
+        ),
+        (
+            &["--csv", "/tmp/same.out", "--can-log", "/tmp/./same.out"],
+            "one file",
+        ),
         (
             &["--reply-timeout", "5"],
             "--reply-timeout 5 must be within",
@@ -310,12 +337,12 @@ fn kill(child: &Child, sig: i32) {
 }
 
 /// A driver that stops answering 0.5 s into the run, with a host that
-/// would wait 5 s (1 s timeouts, 5 in a row, a 5 s watchdog).
+/// would wait 5 s (1 s timeouts, 5 in a row, a 6 s watchdog).
 const SILENT_MID_RUN: [&str; 10] = [
     "--interface",
     "emulated:silent-after=0.5",
     "--watchdog",
-    "5",
+    "6",
     "--reply-timeout",
     "1",
     "--max-missed",
@@ -382,7 +409,7 @@ fn a_signal_during_connect_is_not_ignored() {
         "--interface",
         "emulated:silent-after=0",
         "--watchdog",
-        "5",
+        "6",
         "--reply-timeout",
         "1",
         "--max-missed",
@@ -715,4 +742,31 @@ fn the_summary_counts_the_steps_the_csv_has() {
         csv_rows(&csv).len(),
         "{s}"
     );
+}
+
+/// Red team: with standard output closed (`>&-`) the summary was lost and
+/// the run exited 0 (and the next file opened would have taken the
+/// descriptor, the CSV getting the summary).
+#[test]
+fn a_closed_stdout_is_reported_and_no_file_takes_its_place() {
+    let csv = tmp("closed-stdout.csv");
+    let log = tmp("closed-stdout.log");
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "exec {} --interface emulated --t-end 0.05 --csv {} --can-log {} >&-",
+            env!("CARGO_BIN_EXE_hil-run"),
+            csv.display(),
+            log.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(err.contains("standard output is closed"), "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("time,"), "the CSV is a CSV: {text:.80}");
+    assert!(!text.contains("\"error\""), "no summary in the CSV");
+    let log_text = std::fs::read_to_string(&log).unwrap();
+    assert!(!log_text.contains("\"error\""), "no summary in the CAN log");
 }

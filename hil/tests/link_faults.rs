@@ -65,13 +65,24 @@ fn options_that_would_hold_a_blind_driver_in_closed_loop_are_refused() {
         err.to_string().contains("exceeds the watchdog timeout"),
         "{err}"
     );
-    // As many missed reads as fit in the watchdog are fine.
+    // As many missed reads as fit in the watchdog are fine: four of 20 ms
+    // in the 0.1 s one, which the firmware counts as 98.3 ms (red team:
+    // five, 100 ms, were accepted against the requested 0.1 s).
     let opts = ConnectOptions {
         reply_timeout: Duration::from_millis(20),
-        max_missed: 5,
+        max_missed: 4,
         ..paper_options()
     };
     opts.validate().unwrap();
+    let five = ConnectOptions {
+        max_missed: 5,
+        ..opts
+    };
+    let err = five.validate().expect_err("100 ms > 98.3 ms");
+    assert!(
+        err.to_string().contains("as the firmware counts it"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -86,10 +97,12 @@ fn a_host_that_hears_nothing_stops_sending_within_the_watchdog() {
         idle_id: frame_id(1, fw.hash8(), fw.id(Ep::Idle)),
         idle_sent: idle_sent.clone(),
     };
-    // Five missed reads of 20 ms fit the 100 ms watchdog; the steps in
-    // between (a set-point each) would take the blind time beyond it.
+    // Four missed reads of 24 ms fit the 100 ms watchdog (98.3 ms as the
+    // firmware counts it); the steps in between (a set-point each) would
+    // take the blind time beyond it.
     let opts = ConnectOptions {
-        max_missed: 5,
+        reply_timeout: Duration::from_millis(24),
+        max_missed: 4,
         ..paper_options()
     };
     let driver = Tinymovr::connect(Box::new(bus), opts, None).unwrap();
@@ -106,8 +119,10 @@ fn a_host_that_hears_nothing_stops_sending_within_the_watchdog() {
         assert!(t0.elapsed() < Duration::from_secs(2), "no end");
     };
     let blind = idle_sent.lock().unwrap().expect("IDLE sent") - t0;
+    // Whichever comes first, the watchdog's time without a reply or the
+    // reads missed in a row, ends the run in IDLE.
     assert!(
-        err.contains("no valid reply from the driver")
+        (err.contains("no valid reply from the driver") || err.contains("missed in a row"))
             && err.contains("the driver was sent to IDLE"),
         "{err}"
     );

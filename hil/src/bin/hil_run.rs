@@ -18,7 +18,7 @@
 use clap::{Parser, ValueEnum};
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use wheelbot::control::{ControlMode, Profile, Reference};
@@ -180,8 +180,7 @@ fn check_args(a: &Args) -> Result<(), String> {
     // The driver hears from us once a step: a step as long as its watchdog
     // (as the firmware counts it, rounded down to its ticks) trips it
     // between two steps. Half of it leaves a step's lateness a margin.
-    let wd_counted = (a.watchdog * wheelbot_hil::driver::WATCHDOG_TICK_HZ).floor()
-        / wheelbot_hil::driver::WATCHDOG_TICK_HZ;
+    let wd_counted = wheelbot_hil::driver::counted_watchdog(a.watchdog);
     if wd_counted >= 2.0 / wheelbot_hil::driver::WATCHDOG_TICK_HZ && a.step > 0.5 * wd_counted {
         return Err(format!(
             "--step {} is longer than half the driver's watchdog timeout ({} s as the firmware \
@@ -192,10 +191,28 @@ fn check_args(a: &Args) -> Result<(), String> {
         ));
     }
     if let Some(m) = a.max_lateness {
-        // Later than the watchdog, the watchdog trips first; below 0.1 ms
-        // the wake-up of an ordinary kernel alone exceeds it.
-        within("max-lateness", m, 1e-4, a.watchdog)
-            .map_err(|e| format!("{e} (0.1 ms to the watchdog timeout)"))?;
+        // Later than the watchdog (as the firmware counts it), the watchdog
+        // trips first; below 0.1 ms the wake-up of an ordinary kernel alone
+        // exceeds it.
+        within("max-lateness", m, 1e-4, wd_counted).map_err(|e| {
+            format!(
+                "{e} (0.1 ms to the watchdog timeout, {} s as the firmware counts it)",
+                num(wd_counted)
+            )
+        })?;
+    }
+    if let (Some(csv), Some(log)) = (&a.csv, &a.can_log) {
+        let same = csv == log
+            || matches!(
+                (std::fs::canonicalize(csv), std::fs::canonicalize(log)),
+                (Ok(x), Ok(y)) if x == y
+            );
+        if same {
+            return Err(format!(
+                "--csv and --can-log are one file ({}): each needs its own",
+                csv.display()
+            ));
+        }
     }
     within("reply-timeout", a.reply_timeout, 1e-3, 1.0)?;
     if !(1..=99).contains(&a.rt_priority) {
@@ -560,7 +577,31 @@ extern "C" fn block_signals_early() {
     unsafe {
         libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
     }
+    // A standard descriptor the parent closed (`>&-`) would be the first
+    // one the next open takes: the CSV or the CAN log would then get the
+    // summary (and Rust's stdout takes a closed descriptor for success, so
+    // the summary would vanish without a word). /dev/null holds its place,
+    // and the summary reports that it could not be written.
+    for fd in 0..3 {
+        // SAFETY: fcntl/open/dup2 on plain integers; single-threaded.
+        unsafe {
+            if libc::fcntl(fd, libc::F_GETFD) == -1 {
+                if fd == 1 {
+                    STDOUT_WAS_CLOSED.store(true, Ordering::Relaxed);
+                }
+                let null = libc::open(c"/dev/null".as_ptr(), libc::O_RDWR);
+                if null >= 0 && null != fd {
+                    libc::dup2(null, fd);
+                    libc::close(null);
+                }
+            }
+        }
+    }
 }
+
+/// Standard output was closed when the process started (see
+/// [`block_signals_early`]).
+static STDOUT_WAS_CLOSED: AtomicBool = AtomicBool::new(false);
 
 #[used]
 #[link_section = ".init_array"]
@@ -605,7 +646,12 @@ fn main() {
     if let Some(s) = summary {
         let mut out = std::io::stdout().lock();
         // A closed pipe is EPIPE here (Rust ignores SIGPIPE), not a panic.
-        if let Err(e) = writeln!(out, "{s}").and_then(|()| out.flush()) {
+        let written = if STDOUT_WAS_CLOSED.load(Ordering::Relaxed) {
+            Err(std::io::Error::other("standard output is closed"))
+        } else {
+            writeln!(out, "{s}").and_then(|()| out.flush())
+        };
+        if let Err(e) = written {
             note!("hil-run: stdout: the summary could not be written: {e}");
             if code == 0 {
                 code = EXIT_OUTPUT;
