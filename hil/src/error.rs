@@ -99,7 +99,8 @@ pub enum IdleOutcome {
     /// The send failed; the driver's watchdog (if it was enabled) is what
     /// stops it.
     SendFailed(String),
-    /// The firmware is not known: nothing but the hash read was sent.
+    /// The firmware is not known: nothing but the hash read was sent (or
+    /// not even that, when the run was stopped before it).
     NotSent,
     /// Nothing but reads went to the driver (no setting, no mode): IDLE
     /// would change nothing of ours, and could stop another host's run.
@@ -116,7 +117,7 @@ impl fmt::Display for IdleOutcome {
             ),
             IdleOutcome::NotSent => write!(
                 f,
-                "nothing but the protocol hash read was sent to the driver (not even IDLE)"
+                "nothing but, at most, the protocol hash read was sent to the driver (not even IDLE)"
             ),
             IdleOutcome::OnlyReads => write!(
                 f,
