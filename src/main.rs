@@ -51,7 +51,9 @@ fn main() {
         Command::ProxyFmu(a) => handover::run("proxy-fmu", a),
     };
     if let Err(e) = result {
-        eprintln!("wheelbot: {e}");
+        // Not `eprintln!`: a closed stderr must not turn a refusal into a panic.
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), "wheelbot: {e}");
         std::process::exit(2);
     }
 }

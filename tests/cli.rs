@@ -321,3 +321,201 @@ fn compare_sets_a_run_against_the_driver_loop_simulation() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("`I_q`"));
 }
+
+/// Asserts that `simulate` with `extra` exits 2 within a few seconds,
+/// before writing its `--out`, with a message holding every `needle`.
+fn simulate_refused(extra: &[&str], needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never.csv");
+    let mut a = vec!["simulate", "--out", out.to_str().unwrap()];
+    a.extend_from_slice(extra);
+    let o = wheelbot_within(&a, 20);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{extra:?}: `{err}` lacks `{n}`");
+    }
+    assert!(!err.contains("panicked"), "{extra:?}: {err}");
+    assert!(!out.exists(), "{extra:?} wrote output");
+}
+
+/// Red team (issue 11, A and B): `--dt 1e-300`, `--dt 1e-9 --t-end 0.01`
+/// and `--t-end 1e308` kept rows until memory ran out; `--dt` longer than
+/// `--t-end` gave an empty run with exit 0. Each is refused at once,
+/// naming the option and its bound.
+#[test]
+fn time_grids_too_long_too_fine_or_empty_are_refused() {
+    simulate_refused(&["--dt", "1e-300"], &["--dt", "rows"]);
+    simulate_refused(&["--dt", "1e-9", "--t-end", "0.01"], &["--dt", "rows"]);
+    simulate_refused(&["--t-end", "1e308"], &["--t-end", "10000"]);
+    simulate_refused(
+        &["--t-end", "1e308", "--dt", "1e300"],
+        &["--t-end", "10000"],
+    );
+    simulate_refused(&["--dt", "1e10"], &["--dt", "--t-end"]);
+    simulate_refused(&["--dt", "2", "--t-end", "1"], &["--dt", "--t-end"]);
+}
+
+/// Red team (issue 11, E): two outputs of one run could be one file
+/// (`--out same.csv --plot same.csv`; the plot's `<name>_jumps.svg` as
+/// `--out`), the later write silently replacing the earlier. Refused before
+/// anything is written, naming both options; an existing file is kept.
+#[test]
+fn outputs_of_one_run_that_are_one_file_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    std::fs::write(dir.path().join("kept.csv"), "keep").unwrap();
+    let cases: Vec<(Vec<String>, [&str; 2])> = vec![
+        (
+            vec![
+                "--out".into(),
+                p("same.csv"),
+                "--plot".into(),
+                p("same.csv"),
+            ],
+            ["--out", "--plot"],
+        ),
+        (
+            vec![
+                "--out".into(),
+                p("same.csv"),
+                "--summary-json".into(),
+                p("same.csv"),
+            ],
+            ["--out", "--summary-json"],
+        ),
+        (
+            vec![
+                "--out".into(),
+                p("same.csv"),
+                "--animate".into(),
+                p("same.csv"),
+            ],
+            ["--out", "--animate"],
+        ),
+        (
+            vec![
+                "--plot".into(),
+                p("p.svg"),
+                "--out".into(),
+                p("p_jumps.svg"),
+            ],
+            ["--out", "--plot"],
+        ),
+        // The same file by another path: canonical paths are compared.
+        (
+            vec![
+                "--out".into(),
+                p("kept.csv"),
+                "--summary-json".into(),
+                p("sub/../kept.csv"),
+            ],
+            ["--out", "--summary-json"],
+        ),
+        (
+            vec![
+                "--out".into(),
+                p("sub/../new.csv"),
+                "--plot".into(),
+                p("new.csv"),
+            ],
+            ["--out", "--plot"],
+        ),
+    ];
+    for (extra, names) in cases {
+        let mut a = vec!["simulate", "--set", "contact_model=0"];
+        a.extend(extra.iter().map(String::as_str));
+        let o = wheelbot_within(&a, 20);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+        assert!(err.contains("same file"), "{extra:?}: {err}");
+        for n in names {
+            assert!(err.contains(n), "{extra:?}: `{err}` lacks `{n}`");
+        }
+        let mut left: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["kept.csv", "sub"], "{extra:?} wrote a file");
+        assert_eq!(
+            std::fs::read_to_string(dir.path().join("kept.csv")).unwrap(),
+            "keep"
+        );
+    }
+}
+
+/// Runs `simulate --summary-json -` with `stdout` as its standard output;
+/// `close` drops the reading end of a pipe at once (a reader gone).
+fn summary_to(stdout: std::process::Stdio, close: bool) -> std::process::Output {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+        .args([
+            "simulate",
+            "--set",
+            "contact_model=0",
+            "--summary-json",
+            "-",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(stdout)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    if close {
+        drop(child.stdout.take());
+    }
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed().as_secs() > 20 {
+            let _ = child.kill();
+            panic!("simulate did not return within 20 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Red team (issue 11, F): `--summary-json -` into a closed pipe (`| head
+/// -c 10`) or a full device panicked (exit 101, a backtrace hint). It is
+/// one line naming standard output, and exit 3.
+#[test]
+fn a_closed_or_full_stdout_is_an_error_not_a_panic() {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    for (stdout, close) in [
+        (std::process::Stdio::piped(), true),
+        (std::process::Stdio::from(full), false),
+    ] {
+        let o = summary_to(stdout, close);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(3), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(err.contains("stdout"), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+}
+
+/// Red team (issue 11, K and L): `--set reference=1` silently ran another
+/// reference than `--reference` said, and of a parameter set twice the
+/// last won. Both are refused, pointing to the right option.
+#[test]
+fn the_reference_from_set_and_a_parameter_set_twice_are_refused() {
+    simulate_refused(
+        &["--reference", "horizontal-jump", "--set", "reference=1"],
+        &["--set reference", "--reference"],
+    );
+    simulate_refused(
+        &["--set", "reference=2"],
+        &["--set reference", "--reference"],
+    );
+    simulate_refused(
+        &["--set", "mu=0.6", "--set", "mu=0.3"],
+        &["--set mu", "twice"],
+    );
+}

@@ -733,3 +733,316 @@ fn an_interrupted_search_writes_its_best_so_far() {
         assert!(dir.join(f).exists(), "{f}");
     }
 }
+
+/// Runs `wheelbot args` and kills it after `secs` (a regression that
+/// hangs or spawns forever fails the test instead of stalling the suite).
+fn within(args: &[&str], secs: u64) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed().as_secs() > secs {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("wheelbot {args:?} did not return within {secs} s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// [`refused`] within 20 s, and `absent` lacks from the message.
+fn refused_at_once(args: &[&str], out: &Path, needles: &[&str], absent: &[&str]) {
+    let o = within(args, 20);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{err}` lacks `{n}`");
+    }
+    for n in absent.iter().chain(&["panicked"]) {
+        assert!(!err.contains(n), "{args:?}: `{err}` has `{n}`");
+    }
+    assert!(!out.exists(), "{args:?} wrote {}", out.display());
+}
+
+/// `optimize ARGS --out-dir <tmp>/opt` and `sweep --vary mu=0.3:0.9:2 ARGS
+/// --out <tmp>/s.csv`, each refused at once with the needles.
+fn both_refuse(extra: &[&str], needles: &[&str]) {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    let mut a = vec!["optimize", "--out-dir", dir.to_str().unwrap()];
+    a.extend_from_slice(extra);
+    refused_at_once(&a, &dir, needles, &[]);
+    let out = d.path().join("s.csv");
+    let mut a = vec![
+        "sweep",
+        "--vary",
+        "mu=0.3:0.9:2",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    a.extend_from_slice(extra);
+    refused_at_once(&a, &out, needles, &[]);
+}
+
+/// Red team (issue 11, A, B, G): an unbounded `--t-end`, a `--dt` longer
+/// than `--t-end` (an empty run, exit 0; optimize failed late at its
+/// plot), `--threads 10000` (spawning for minutes) or `0` (undocumented).
+#[test]
+fn design_time_grids_and_thread_counts_are_bounded() {
+    both_refuse(&["--t-end", "1e308"], &["--t-end", "10000"]);
+    both_refuse(&["--dt", "1e-9", "--t-end", "0.01"], &["--dt", "rows"]);
+    both_refuse(&["--dt", "1e10"], &["--dt", "--t-end"]);
+    both_refuse(&["--threads", "10000"], &["--threads", "256"]);
+    both_refuse(&["--threads", "100000"], &["--threads", "256"]);
+    both_refuse(&["--threads", "0"], &["--threads", "256"]);
+}
+
+/// Red team (issue 11, C, D, I): `--knots 100000` aborted on an 80 GB
+/// allocation, `--horizon 1e308` (1.7e308, 1e-310) panicked building the
+/// table, and bad CMA-ES options gave the crate's bare error names.
+#[test]
+fn search_options_out_of_range_are_refused_naming_the_range() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("opt");
+    let o = dir.to_str().unwrap();
+    let cmaes = ["CMA-ES options", "InitialStepSize", "PopulationSize"];
+    for (extra, needles) in [
+        (
+            vec!["--family", "knots", "--knots", "100000"],
+            vec!["--knots", "1000"],
+        ),
+        (
+            vec!["--family", "knots", "--knots", "1"],
+            vec!["--knots", "1000"],
+        ),
+        (
+            vec!["--family", "knots", "--horizon", "1e308"],
+            vec!["--horizon", "10000"],
+        ),
+        (
+            vec!["--family", "knots", "--horizon", "1.7e308"],
+            vec!["--horizon", "10000"],
+        ),
+        (
+            vec!["--family", "knots", "--horizon", "1e-310"],
+            vec!["--horizon", "0.001"],
+        ),
+        (vec!["--sigma", "0"], vec!["--sigma", "1"]),
+        (vec!["--sigma", "nan"], vec!["--sigma", "1"]),
+        (vec!["--sigma=-0.1"], vec!["--sigma", "1"]),
+        (vec!["--population", "0"], vec!["--population", "2"]),
+        (vec!["--population", "1"], vec!["--population", "2"]),
+        (
+            vec!["--population", "1000000"],
+            vec!["--population", "1000"],
+        ),
+    ] {
+        let mut a = vec!["optimize", "--out-dir", o];
+        a.extend_from_slice(&extra);
+        refused_at_once(&a, &dir, &needles, &cmaes);
+    }
+}
+
+/// Red team (issue 11, H): one generation of two points reported a best
+/// (0.0001 BL) far below its own starting point, the paper's vertical jump
+/// (0.1966 BL). The start is evaluated under the same limits; the result
+/// is never worse than it, and the summary says when it was kept.
+#[test]
+fn the_reported_best_is_never_worse_than_the_start() {
+    for extra in [
+        vec!["--generations", "1", "--population", "2"],
+        vec![
+            "--psi-dot-max",
+            "50",
+            "--generations",
+            "4",
+            "--population",
+            "6",
+        ],
+    ] {
+        let d = tempfile::tempdir().unwrap();
+        let dir = d.path().join("opt");
+        let mut a = vec![
+            "optimize",
+            "--seed",
+            "1",
+            "--out-dir",
+            dir.to_str().unwrap(),
+        ];
+        a.extend_from_slice(&extra);
+        wheelbot(&a);
+        let s = json(&dir.join("summary.json"));
+        let (score, start) = (
+            s["score"].as_f64().unwrap(),
+            s["paper_vertical_score"].as_f64().unwrap(),
+        );
+        assert!(score >= start, "{extra:?}: {score} < the start's {start}");
+        let kept = s["start_kept"].as_bool().unwrap();
+        if kept {
+            // The paper family starts at the paper's vertical jump.
+            let names = [
+                "ramp_rate",
+                "ramp_duration",
+                "preswing_level",
+                "preswing_duration",
+                "jump_speed",
+            ];
+            let p: Vec<f64> = names
+                .iter()
+                .map(|n| s["parameters"][n].as_f64().unwrap())
+                .collect();
+            let v: Vec<f64> = s["paper_vertical_parameters"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            assert_eq!(p, v, "{extra:?}");
+            assert_eq!(score, start);
+        }
+        // The log's last best-so-far is the summary's score.
+        let last = last_row(&dir.join("convergence.csv"));
+        assert_eq!(num(&last["best_so_far_score"]).to_bits(), score.to_bits());
+    }
+}
+
+/// Red team (issue 11, J): a sweep whose figure is empty in every row
+/// (no lift-off) wrote a blank chart with made-up axes, exit 0. The plot
+/// says so on the chart, spans the varied range, and stderr names the file.
+#[test]
+fn a_sweep_plot_without_values_says_so() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    let svg = d.path().join("p.svg");
+    let o = within(
+        &[
+            "sweep",
+            "--vary",
+            "mu=0.2:0.4:2",
+            "--set",
+            "tau_max=0.01",
+            "--t-end",
+            "2",
+            "--figure",
+            "liftoff_time",
+            "--out",
+            out.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+        ],
+        60,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains(svg.to_str().unwrap()), "{err}");
+    assert!(err.contains("liftoff_time"), "{err}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("no run has a liftoff_time"), "{text}");
+    // The x axis is the varied range, not a unit span around 0.
+    assert!(text.contains("0.2") && text.contains("0.4"));
+}
+
+/// Red team (issue 11, K, L, M): `--set reference=...` ran another
+/// reference silently (sweep) or blamed a `--reference-file` never given
+/// (optimize); a sweep credited a bad `--set` to its `--vary`; a parameter
+/// set twice kept the last; optimize ran the paper's contact model though
+/// it promises the full one.
+#[test]
+fn set_arguments_that_cannot_apply_are_refused_naming_the_set() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    let o = out.to_str().unwrap();
+    let dir = d.path().join("opt");
+    let od = dir.to_str().unwrap();
+    fn cat<'a>(head: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+        head.iter().chain(extra).copied().collect()
+    }
+    let sweep_head = ["sweep", "--vary", "mu=0.2:0.4:2", "--out", o];
+    let sweep = |extra| cat(&sweep_head, extra);
+    let opt_head = ["optimize", "--out-dir", od];
+    let optimize = |extra| cat(&opt_head, extra);
+    refused_at_once(
+        &sweep(&["--reference", "horizontal-jump", "--set", "reference=1"]),
+        &out,
+        &["--set reference", "--reference"],
+        &["--vary"],
+    );
+    refused_at_once(
+        &sweep(&["--set", "rtol=0"]),
+        &out,
+        &["--set rtol"],
+        &["--vary"],
+    );
+    refused_at_once(&sweep(&["--set", "g=-1"]), &out, &["--set g"], &["--vary"]);
+    refused_at_once(
+        &sweep(&["--set", "e_n=0.6", "--set", "e_n=0.3"]),
+        &out,
+        &["--set e_n", "twice"],
+        &["--vary"],
+    );
+    refused_at_once(
+        &optimize(&["--set", "reference=2"]),
+        &dir,
+        &["--set reference"],
+        &["--reference-file is given"],
+    );
+    refused_at_once(
+        &optimize(&["--set", "mu=0.6", "--set", "mu=0.3"]),
+        &dir,
+        &["--set mu", "twice"],
+        &[],
+    );
+    refused_at_once(
+        &optimize(&["--set", "contact_model=0"]),
+        &dir,
+        &["--set contact_model", "full contact model"],
+        &[],
+    );
+    // E: a sweep's CSV and plot as one file.
+    refused_at_once(
+        &sweep(&["--plot", o]),
+        &out,
+        &["same file", "--out", "--plot"],
+        &[],
+    );
+}
+
+/// Red team (issue 11, N): grid values carried rounding (`0.2:1.0:3` gave
+/// 0.6000000000000001). The grid is `lo (1 - f) + hi f`: the midpoint is
+/// 0.6 exactly, and its row is `simulate --set mu=0.6`.
+#[test]
+fn grid_points_are_exact_and_match_simulate() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("s.csv");
+    wheelbot(&[
+        "sweep",
+        "--vary",
+        "mu=0.2:1.0:3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (h, rs) = rows(&out);
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let mus: Vec<&str> = rs.iter().map(|r| r[col("mu")].as_str()).collect();
+    assert_eq!(mus, ["0.2", "0.6", "1"]);
+    let sum = d.path().join("s.json");
+    wheelbot(&[
+        "simulate",
+        "--set",
+        "mu=0.6",
+        "--out",
+        d.path().join("run.csv").to_str().unwrap(),
+        "--summary-json",
+        sum.to_str().unwrap(),
+    ]);
+    for (name, v) in figures_of(&json(&sum)) {
+        let cell = &rs[1][col(name)];
+        let got = (!cell.is_empty()).then(|| cell.parse::<f64>().unwrap());
+        assert_eq!(got, v, "{name}");
+    }
+}

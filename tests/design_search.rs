@@ -158,6 +158,12 @@ fn beats_the_papers_vertical_jump_on_its_first_apex() {
     }
     assert!(value > paper, "{value} <= {paper}");
     // The paper's own point is in the family and scores the paper's value.
-    let own = evaluate(prob.config(&PAPER_VERTICAL), &prob.objective, 1e-3, 8.0).unwrap();
+    let own = evaluate(
+        prob.config(&PAPER_VERTICAL).unwrap(),
+        &prob.objective,
+        1e-3,
+        8.0,
+    )
+    .unwrap();
     assert!((own.value.unwrap() - paper).abs() < 1e-9);
 }

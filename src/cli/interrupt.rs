@@ -53,6 +53,11 @@ pub fn name(sig: i32) -> &'static str {
 
 /// Ends the process after an interrupted command wrote what it had.
 pub fn exit(sig: i32, message: &str) -> ! {
-    eprintln!("wheelbot: interrupted by {}: {message}", name(sig));
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "wheelbot: interrupted by {}: {message}",
+        name(sig)
+    );
     std::process::exit(128 + sig)
 }

@@ -30,10 +30,10 @@ pub struct OptimizeArgs {
     pub objective: String,
     #[arg(long, value_enum, default_value = "paper")]
     pub family: FamilyArg,
-    /// Knots of the free table.
+    /// Knots of the free table (2 to 1000).
     #[arg(long, default_value_t = 12)]
     pub knots: usize,
-    /// Time span of the free table's knots (s).
+    /// Time span of the free table's knots (s, 1e-3 to 1e4).
     #[arg(long, default_value_t = 6.0)]
     pub horizon: f64,
     /// Speed limit on the reference (rad/s): every value is clamped to it.
@@ -48,13 +48,14 @@ pub struct OptimizeArgs {
     /// earlier, once its values settle).
     #[arg(long, default_value_t = 40)]
     pub generations: usize,
-    /// Points per generation (default: CMA-ES's 4 + 3 ln n).
+    /// Points per generation, 2 to 1000 (default: CMA-ES's 4 + 3 ln n).
     #[arg(long)]
     pub population: Option<usize>,
-    /// Initial step, as a fraction of each parameter's range.
+    /// Initial step, as a fraction of each parameter's range (1e-6 to 1).
     #[arg(long, default_value_t = 0.15)]
     pub sigma: f64,
-    /// Worker threads (default: all cores). Any count gives the same result.
+    /// Worker threads, 1 to 256 (default: one per core). Any count gives
+    /// the same result.
     #[arg(long)]
     pub threads: Option<usize>,
     #[arg(long, default_value_t = 1e-3)]
@@ -94,11 +95,14 @@ pub struct Problem {
 const BOX_PENALTY: f64 = 100.0;
 
 impl Problem {
-    pub fn config(&self, p: &[f64]) -> Config {
-        Config {
-            reference: Reference::Table(self.par.table(p)),
+    /// The configuration that runs parameters `p`; an error if they make
+    /// no valid reference table (never inside the box of the limits the
+    /// command line accepts).
+    pub fn config(&self, p: &[f64]) -> Result<Config, String> {
+        Ok(Config {
+            reference: Reference::Table(self.par.try_table(p)?),
             ..self.base.clone()
-        }
+        })
     }
 
     /// Normalised `u` (the box is `[0, 1]^n`) to parameters, and the
@@ -130,8 +134,9 @@ impl Problem {
     /// reported (convergence log, summary), for candidates and the
     /// baseline alike.
     pub fn score(&self, p: &[f64]) -> f64 {
-        evaluate(self.config(p), &self.objective, self.dt, self.t_end)
-            .map_or(FAILED_SCORE, |e| e.score)
+        self.config(p).ok().map_or(FAILED_SCORE, |cfg| {
+            evaluate(cfg, &self.objective, self.dt, self.t_end).map_or(FAILED_SCORE, |e| e.score)
+        })
     }
 
     /// What CMA-ES minimises: minus the score, plus the box penalty.
@@ -149,11 +154,16 @@ impl Problem {
             psi_dot_max: self.par.psi_dot_max,
         };
         let parameters = par.clamp(paper);
-        let cfg = Config {
-            reference: Reference::Table(par.table(&parameters)),
-            ..self.base.clone()
-        };
-        let e = evaluate(cfg, &self.objective, self.dt, self.t_end);
+        let e = par
+            .try_table(&parameters)
+            .map_err(crate::cli::run::RunError::Setup)
+            .and_then(|table| {
+                let cfg = Config {
+                    reference: Reference::Table(table),
+                    ..self.base.clone()
+                };
+                evaluate(cfg, &self.objective, self.dt, self.t_end)
+            });
         Baseline {
             parameters,
             score: e.as_ref().map_or(FAILED_SCORE, |e| e.score),
@@ -196,13 +206,20 @@ pub struct Found {
     /// A stop request ended the search (the result is of the generations
     /// completed before it).
     pub interrupted: bool,
+    /// The starting point ([`Parametrisation::start`], run under the same
+    /// limits) scored higher than every point the search ran, and is the
+    /// result: the result is never worse than the start.
+    pub start_kept: bool,
+    /// The starting point's score.
+    pub start_score: f64,
     /// `generation,evals,best_score,best_so_far_score,sigma,<parameters>` lines.
     #[serde(skip)]
     pub log: String,
 }
 
 /// The convergence log's header: scores are [`Problem::score`], without
-/// the box penalty.
+/// the box penalty; `best_so_far_score` (and the parameters) are of the
+/// best of the starting point and every generation so far.
 pub fn log_header(names: &[String]) -> String {
     format!(
         "generation,evals,best_score,best_so_far_score,sigma,{}\n",
@@ -225,8 +242,13 @@ pub fn search_until(
 ) -> Result<Found, String> {
     let names = prob.par.names();
     let mut log = log_header(&names);
-    let x0 = prob.encode(&prob.par.start());
-    // The score of the best so far, computed again only when it moves.
+    let start = prob.par.try_start()?;
+    let x0 = prob.encode(&start);
+    // The start is the baseline the search must beat: scored first, it is
+    // the best so far until a generation scores higher.
+    let start_score = prob.score(&start);
+    // The score of the search's best so far, computed again only when it
+    // moves.
     let mut best: Option<(Vec<f64>, f64)> = None;
     let res = minimize_until(
         |u| prob.cost(u),
@@ -248,6 +270,11 @@ pub fn search_until(
             } else {
                 prob.score(&prob.decode(&g.x).0)
             };
+            let (p, so_far) = if start_score > so_far {
+                (start.clone(), start_score)
+            } else {
+                (p, so_far)
+            };
             let ps: Vec<String> = p.iter().map(|v| v.to_string()).collect();
             log.push_str(&format!(
                 "{},{},{},{},{},{}\n",
@@ -262,8 +289,16 @@ pub fn search_until(
         },
     )?;
     let (p, _) = prob.decode(&res.best_x);
-    let e = evaluate(prob.config(&p), &prob.objective, prob.dt, prob.t_end)
-        .map_err(|e| e.to_string())?;
+    let e = evaluate(prob.config(&p)?, &prob.objective, prob.dt, prob.t_end);
+    let searched = e.as_ref().map_or(FAILED_SCORE, |e| e.score);
+    let start_kept = start_score > searched;
+    let (p, e) = if start_kept {
+        let e = evaluate(prob.config(&start)?, &prob.objective, prob.dt, prob.t_end);
+        (start, e)
+    } else {
+        (p, e)
+    };
+    let e = e.map_err(|e| e.to_string())?;
     Ok(Found {
         parameters: names.into_iter().zip(p).collect(),
         value: e.value,
@@ -272,20 +307,48 @@ pub fn search_until(
         generations: res.generations,
         stopped: res.stopped,
         interrupted: res.interrupted,
+        start_kept,
+        start_score,
         log,
     })
 }
 
+/// The most knots of the free table: each is a dimension of the search
+/// (CMA-ES keeps an n × n covariance; 100000 knots asked for 80 GB).
+pub const MAX_KNOTS: usize = 1000;
+
+/// The shortest `--horizon` (s): the knots of a shorter table are so close
+/// in time that their slopes overflow (1e-310 panicked); the longest is
+/// the longest run, [`run::MAX_T_END`].
+pub const MIN_HORIZON: f64 = 1e-3;
+
+/// The most points per generation: each is a whole run.
+pub const MAX_POPULATION: usize = 1000;
+
+/// The range of `--sigma`, a fraction of each parameter's range (the box
+/// is `[0, 1]`): the cmaes crate takes any positive normal number, but a
+/// step below 1e-6 of a range never moves and one above the box only
+/// samples its walls.
+pub const SIGMA_RANGE: (f64, f64) = (1e-6, 1.0);
+
 pub fn problem_from(args: &OptimizeArgs) -> Result<Problem, String> {
     let objective = Objective::parse(&args.objective)?;
+    run::check_grid(args.dt, args.t_end)?;
     let family = match args.family {
         FamilyArg::Paper => Family::Paper,
         FamilyArg::Knots => {
-            if args.knots < 2 {
-                return Err(format!("--knots: at least 2, got {}", args.knots));
+            if !(2..=MAX_KNOTS).contains(&args.knots) {
+                return Err(format!(
+                    "--knots: must be within [2, {MAX_KNOTS}], got {}",
+                    args.knots
+                ));
             }
-            if !(args.horizon.is_finite() && args.horizon > 0.0) {
-                return Err(format!("--horizon: must be positive, got {}", args.horizon));
+            let top = run::MAX_T_END;
+            if !(args.horizon.is_finite() && (MIN_HORIZON..=top).contains(&args.horizon)) {
+                return Err(format!(
+                    "--horizon: must be within [{MIN_HORIZON}, {top}] s, got {:e}",
+                    args.horizon
+                ));
             }
             Family::Knots {
                 knots: args.knots,
@@ -302,11 +365,31 @@ pub fn problem_from(args: &OptimizeArgs) -> Result<Problem, String> {
             args.psi_dot_max
         ));
     }
+    // The reference is what the search finds: no `--set` chooses it.
+    if let Some(s) = args
+        .set
+        .iter()
+        .find(|s| s.split_once('=').map_or(s.as_str(), |(n, _)| n).trim() == "reference")
+    {
+        return Err(format!(
+            "--set {s}: optimize searches the reference itself (--family); \
+             replay its best_reference.csv with simulate --reference-file"
+        ));
+    }
     let mut base = Config {
         control: ControlMode::Proportional,
         ..Config::default()
     };
-    apply_sets(&mut base, &args.set, true)?;
+    apply_sets(&mut base, &args.set, false)?;
+    // The search runs the full contact model (the README's promise): the
+    // paper's ends every run at the first landing and has no slip.
+    if base.contact != crate::sim::ContactModel::Full {
+        return Err(
+            "--set contact_model: optimize runs the full contact model (contact_model = 1); \
+             the paper's (0) is for simulate and sweep"
+                .into(),
+        );
+    }
     Ok(Problem {
         base,
         par: Parametrisation {
@@ -324,6 +407,23 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
     if args.generations == 0 {
         return Err("--generations: at least 1".into());
     }
+    // The cmaes crate's own checks, with the option and its range named
+    // (it says only `PopulationSize` or `InitialStepSize`).
+    if let Some(n) = args.population {
+        if !(2..=MAX_POPULATION).contains(&n) {
+            return Err(format!(
+                "--population: must be within [2, {MAX_POPULATION}], got {n}"
+            ));
+        }
+    }
+    let (lo, hi) = SIGMA_RANGE;
+    if !(lo..=hi).contains(&args.sigma) {
+        return Err(format!(
+            "--sigma: must be within [{lo:e}, {hi}] (a fraction of each parameter's range), got {}",
+            args.sigma
+        ));
+    }
+    super::sweep::check_threads(args.threads)?;
     let prob = problem_from(args)?;
     // Every output path before the search: all are written or none.
     let dir = &args.out_dir;
@@ -385,7 +485,7 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
     write("best_reference.csv", &table_csv(&rows))?;
     write("convergence.csv", &found.log)?;
     // The best reference's whole run, as `simulate` gives it.
-    let best = run::run(prob.config(&p), prob.dt, prob.t_end).map_err(|e| e.to_string())?;
+    let best = run::run(prob.config(&p)?, prob.dt, prob.t_end).map_err(|e| e.to_string())?;
     let mut csv = run::csv_header() + "\n";
     for r in &best.rows {
         csv.push_str(&run::csv_line(r));
@@ -420,6 +520,8 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         "evals": found.evals,
         "generations": found.generations,
         "stopped": found.stopped,
+        "start_kept": found.start_kept,
+        "start_score": found.start_score,
         "interrupted": interrupt.signal().filter(|_| found.interrupted).map(super::interrupt::name),
         "paper_vertical_parameters": vertical.parameters,
         "paper_horizontal_value_body_lengths": horizontal,
@@ -449,6 +551,13 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if found.start_kept {
+        let _ = writeln!(
+            err,
+            "the search found nothing better than its starting point (score {}): that is the result",
+            found.start_score
+        );
+    }
     let _ = writeln!(
         err,
         "{}",

@@ -7,13 +7,15 @@ use std::fs::OpenOptions;
 use std::path::{Path, PathBuf};
 
 /// Checks that each `(argument, path)` can be written, before anything
-/// is: missing parent directories are created (as the writes would
+/// is: no two are the same file (see [`check_distinct`]), missing parent
+/// directories are created (as the writes would
 /// create them), a directory or a path under a regular file is refused,
 /// an existing file is opened for writing without truncating it, and a new
 /// one is created and removed again. On a refusal the directories this
 /// made are removed again, so a refused command leaves nothing behind.
 /// The error names the argument and the path.
 pub fn check_writable(paths: &[(&str, &Path)]) -> Result<Made, String> {
+    check_distinct(paths)?;
     let mut made = Made(Vec::new());
     match paths.iter().try_for_each(|&(arg, p)| {
         probe(p, &mut made.0).map_err(|e| format!("{arg} {}: {e}", p.display()))
@@ -40,6 +42,68 @@ impl Made {
             let _ = std::fs::remove_dir(d);
         }
     }
+}
+
+/// Refuses two outputs of one command that are one file: the later write
+/// would silently replace the earlier. Paths are compared where they
+/// point: an existing file by its canonical path (and, on Unix, its device
+/// and inode: a hard link is the same file), a new one by its existing
+/// parent's canonical path and its name, else as given (made absolute).
+/// An existing file that is not a regular one (`/dev/null`) may take
+/// several outputs.
+pub fn check_distinct(paths: &[(&str, &Path)]) -> Result<(), String> {
+    let ids: Vec<Option<Identity>> = paths.iter().map(|(_, p)| identity(p)).collect();
+    for (i, a) in ids.iter().enumerate() {
+        let Some(a) = a else { continue };
+        if let Some(j) = ids[..i].iter().position(|b| b.as_ref() == Some(a)) {
+            let ((na, pa), (nb, pb)) = (paths[j], paths[i]);
+            return Err(format!(
+                "{na} {} and {nb} {} are the same file: give each output its own path",
+                pa.display(),
+                pb.display()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// What [`check_distinct`] compares: the resolved path, or an existing
+/// file's device and inode.
+#[derive(Debug, PartialEq)]
+enum Identity {
+    Path(PathBuf),
+    #[cfg(unix)]
+    Inode(u64, u64),
+}
+
+/// `None`: an existing non-regular file, not compared.
+fn identity(p: &Path) -> Option<Identity> {
+    if let Ok(md) = std::fs::metadata(p) {
+        if !md.is_file() {
+            return None;
+        }
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            return Some(Identity::Inode(md.dev(), md.ino()));
+        }
+    }
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return Some(Identity::Path(c));
+    }
+    if let (Some(dir), Some(name)) = (p.parent(), p.file_name()) {
+        let dir = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        if let Ok(c) = std::fs::canonicalize(dir) {
+            return Some(Identity::Path(c.join(name)));
+        }
+    }
+    Some(Identity::Path(
+        std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf()),
+    ))
 }
 
 fn probe(p: &Path, made: &mut Vec<PathBuf>) -> Result<(), String> {

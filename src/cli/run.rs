@@ -76,6 +76,51 @@ pub struct Run {
     pub summary: Summary,
 }
 
+/// The longest `--t-end` (s) the commands take. The robot's jumps take
+/// seconds (the paper's runs 8 s); past this a run only rests or rolls,
+/// and an unbounded end (1e308) made runs whose grid and step budget
+/// could never finish (or, with a huge `--dt`, a misleading "too stiff"
+/// budget message).
+pub const MAX_T_END: f64 = 1e4;
+
+/// The most output rows (`t_end / dt`) a run keeps: every row is held in
+/// memory until the end (about 200 bytes each, and as many again for its
+/// CSV line), so 1e6 rows are some 400 MB; a finer grid (`--dt 1e-300`)
+/// filled the memory.
+pub const MAX_ROWS: f64 = 1e6;
+
+/// Checks `--dt` and `--t-end` of a command before any work: both finite
+/// and positive, `t_end` at most [`MAX_T_END`], `dt` at most `t_end` (a
+/// longer interval gave an empty run) and `t_end / dt` at most
+/// [`MAX_ROWS`]. The message names the option and the allowed range.
+pub fn check_grid(dt: f64, t_end: f64) -> Result<(), String> {
+    if !(t_end.is_finite() && t_end > 0.0 && t_end <= MAX_T_END) {
+        return Err(format!(
+            "--t-end: must be within (0, {MAX_T_END}] s, got {t_end:e}"
+        ));
+    }
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(format!(
+            "--dt: the output interval must be within (0, --t-end] s, got {dt:e}"
+        ));
+    }
+    if dt > t_end {
+        return Err(format!(
+            "--dt {dt:e} is longer than --t-end {t_end:e}: the output interval must be within \
+             (0, --t-end] s"
+        ));
+    }
+    let rows = t_end / dt;
+    if rows > MAX_ROWS {
+        return Err(format!(
+            "--dt {dt:e} with --t-end {t_end:e}: {rows:.3e} output rows, more than the {MAX_ROWS:.0} \
+             a run keeps (--dt must be at least --t-end / {MAX_ROWS:.0} = {:e} s)",
+            t_end / MAX_ROWS
+        ));
+    }
+    Ok(())
+}
+
 /// Runs from `t = 0` to `t_end` (or, in the paper's model, the first
 /// landing), reporting every `dt` and at each event. Grid times are `k · dt`
 /// (no accumulated drift).
@@ -87,7 +132,7 @@ pub fn run(cfg: Config, dt: f64, t_end: f64) -> Result<Run, RunError> {
     }
     if !(t_end.is_finite() && t_end > 0.0) {
         return Err(RunError::Setup(format!(
-            "end time must be positive, got {t_end}"
+            "end time must be positive, got {t_end:e}"
         )));
     }
     let mut st = Stepper::new(cfg).map_err(|e| RunError::Setup(e.to_string()))?;

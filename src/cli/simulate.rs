@@ -35,8 +35,8 @@ pub struct SimulateArgs {
     /// iq_limit, vel_increment, observer_bw), rtol, h_max, max_steps, or an
     /// Integer one: contact_model (0 the paper's, 1 slip and impacts),
     /// control_mode (0 torque from tau_cmd = 0, 1 proportional, 2 the
-    /// driver's 20 kHz velocity loop), reference (1 vertical, 2
-    /// horizontal jump). Repeatable.
+    /// driver's 20 kHz velocity loop). Each at most once; the reference
+    /// is --reference or --reference-file.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
     /// CSV of every output at the output interval, plus exact event rows.
@@ -67,7 +67,8 @@ pub struct SimulateArgs {
 }
 
 /// The Integer settings `--set` accepts besides the Real parameters.
-const INTEGERS: [&str; 4] = ["contact_model", "control_mode", "reference", "max_steps"];
+/// (`reference` is declared, as the FMU's, but `--set` refuses it.)
+const INTEGERS: [&str; 3] = ["contact_model", "control_mode", "max_steps"];
 
 /// What a `--set NAME` takes, as the FMU declares it (its `min`/`max`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,14 +117,52 @@ pub fn known_names() -> String {
     )
 }
 
-/// Applies `NAME=VALUE` settings to a configuration; names the bad one.
-/// `reference` is refused when `table_given` (a reference file decides).
+/// Refuses a `--set NAME` given more than once: the last silently winning
+/// would run something the command line does not say.
+pub fn check_once(sets: &[String]) -> Result<(), String> {
+    let mut seen: Vec<&str> = Vec::new();
+    for s in sets {
+        let name = s.split_once('=').map_or(s.as_str(), |(n, _)| n).trim();
+        if seen.contains(&name) {
+            return Err(format!(
+                "--set {name} is given twice: one value per parameter"
+            ));
+        }
+        seen.push(name);
+    }
+    Ok(())
+}
+
+/// Applies `NAME=VALUE` settings to a configuration and checks the whole
+/// (e.g. `l_p < R`); names the bad one. See [`apply_each`].
 pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Result<(), String> {
+    apply_each(cfg, sets, table_given)?;
+    cfg.validate().map_err(|e| e.to_string())
+}
+
+/// Applies `NAME=VALUE` settings one by one, each checked on its own (a
+/// known name, a value of its type within its declared range, no name
+/// twice), without the checks between parameters (`l_p < R`): an error
+/// here is the `--set`'s alone. `reference` is refused: the reference is
+/// `--reference` or `--reference-file` (`table_given` words the message).
+pub fn apply_each(cfg: &mut Config, sets: &[String], table_given: bool) -> Result<(), String> {
+    check_once(sets)?;
     for s in sets {
         let (name, value) = s
             .split_once('=')
             .ok_or_else(|| format!("--set `{s}`: expected NAME=VALUE"))?;
         let (name, value) = (name.trim(), value.trim());
+        if name == "reference" {
+            let given = if table_given {
+                " (here a --reference-file is given)"
+            } else {
+                ""
+            };
+            return Err(format!(
+                "--set {s}: the reference is chosen with --reference (vertical-jump or \
+                 horizontal-jump) or --reference-file{given}, not with --set"
+            ));
+        }
         if INTEGERS.contains(&name) {
             let i: i64 = value
                 .parse()
@@ -153,20 +192,14 @@ pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
                     )?;
                     cfg.control = mode.expect("checked");
                 }
-                "reference" => {
-                    if table_given {
-                        return Err("--set reference: a --reference-file is given".into());
-                    }
-                    choice(i == 1 || i == 2, "1 (vertical jump) or 2 (horizontal jump)")?;
-                    cfg.reference = Reference::Profile(if i == 1 {
-                        Profile::VerticalJump
-                    } else {
-                        Profile::HorizontalJump
-                    });
-                }
                 _ => {
+                    let (lo, hi) = crate::sim::config::MAX_STEPS_RANGE;
                     cfg.max_steps = u64::try_from(i)
-                        .map_err(|_| format!("--set {name}: must be positive, got {i}"))?;
+                        .ok()
+                        .filter(|n| (lo..=hi).contains(n))
+                        .ok_or_else(|| {
+                            format!("--set {name}: must be within [{lo}, {hi}], got {i}")
+                        })?;
                 }
             }
             continue;
@@ -174,21 +207,28 @@ pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
         let v: f64 = value
             .parse()
             .map_err(|_| format!("--set {name}: `{value}` is not a number"))?;
-        match name {
-            "rtol" => cfg.rtol = v,
-            "h_max" => cfg.h_max = v,
-            _ if Params::NAMES.contains(&name) => {
-                cfg.params.set(name, v).map_err(|e| e.to_string())?
-            }
+        let range = match declared(name) {
+            Some(Declared::Real { min, max }) => (min, max),
             _ => {
                 return Err(format!(
                     "--set: unknown parameter `{name}`; known: {}",
                     known_names()
                 ))
             }
+        };
+        if !(v.is_finite() && (range.0..=range.1).contains(&v)) {
+            return Err(format!(
+                "--set {name}: parameter `{name}` must be within [{:e}, {:e}], got {v}",
+                range.0, range.1
+            ));
+        }
+        match name {
+            "rtol" => cfg.rtol = v,
+            "h_max" => cfg.h_max = v,
+            _ => cfg.params.set(name, v).map_err(|e| e.to_string())?,
         }
     }
-    cfg.validate().map_err(|e| e.to_string())
+    Ok(())
 }
 
 pub fn config_from(args: &SimulateArgs) -> Result<Config, String> {
@@ -222,6 +262,7 @@ pub fn base_config(
 }
 
 pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
+    run::check_grid(args.dt, args.t_end)?;
     let cfg = config_from(args)?;
     let (lo, hi) = animate::SPEED_RANGE;
     if args.animate.is_some() && !(lo..=hi).contains(&args.animate_speed) {
@@ -238,7 +279,11 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
     };
     let mut outs = vec![("--out", args.out.as_path())];
     outs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
-    outs.extend(jumps.as_deref().map(|p| ("--plot", p)));
+    outs.extend(
+        jumps
+            .as_deref()
+            .map(|p| ("--plot (its <name>_jumps.svg)", p)),
+    );
     outs.extend(args.animate.as_deref().map(|p| ("--animate", p)));
     outs.extend(summary.as_deref().map(|p| ("--summary-json", p)));
     let made = outputs::check_writable(&outs)?;
@@ -277,7 +322,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
     }
     let json = serde_json::to_string_pretty(&result.summary).expect("summary serializes");
     match args.summary_json.as_deref() {
-        Some("-") => println!("{json}"),
+        Some("-") => super::to_stdout("the summary", &(json + "\n")),
         Some(f) => {
             let p = PathBuf::from(f);
             create_parent(&p)?;

@@ -3,12 +3,15 @@
 //! and a line plot or heat map of one figure.
 
 use super::run;
-use super::simulate::{apply_sets, base_config, declared, known_names, Declared, ReferenceArg};
+use super::simulate::{
+    apply_each, apply_sets, base_config, declared, known_names, Declared, ReferenceArg,
+};
 use crate::design::sweep::{figures, grid, latin_hypercube, Vary, FIGURES};
 use crate::sim::Config;
 use clap::Args;
 use plotters::prelude::*;
 use rayon::prelude::*;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
@@ -48,9 +51,23 @@ pub struct SweepArgs {
     /// The figure to plot (a column of the CSV).
     #[arg(long, default_value = "apex_body_lengths")]
     pub figure: String,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to 256 (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
+}
+
+/// The most worker threads `--threads` takes: beyond it a typo (10000)
+/// spent minutes spawning threads, for no speed (the runs are CPU-bound).
+pub const MAX_THREADS: usize = 256;
+
+/// Checks `--threads` (of `sweep` and `optimize`): 1 to [`MAX_THREADS`].
+pub fn check_threads(threads: Option<usize>) -> Result<(), String> {
+    match threads {
+        Some(n) if !(1..=MAX_THREADS).contains(&n) => Err(format!(
+            "--threads: must be within [1, {MAX_THREADS}] (leave it out for one per core), got {n}"
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// The value as `--set` would be given it (shortest round trip: the same
@@ -98,6 +115,13 @@ fn check_axes(args: &SweepArgs, axes: &[Vary]) -> Result<(), String> {
             return Err(format!(
                 "--set {} and --vary {}: a varied parameter cannot also be set",
                 a.name, a.spec
+            ));
+        }
+        if a.name == "reference" {
+            return Err(format!(
+                "--vary {}: the reference is chosen with --reference (vertical-jump or \
+                 horizontal-jump) or --reference-file, not varied",
+                a.spec
             ));
         }
         match declared(&a.name) {
@@ -151,13 +175,9 @@ pub fn plan(args: &SweepArgs) -> Result<Plan, String> {
         .map(|s| Vary::parse(s))
         .collect::<Result<_, _>>()?;
     check_axes(args, &axes)?;
-    // What `run` would refuse in every row.
-    if !(args.dt.is_finite() && args.dt > 0.0) {
-        return Err(format!("--dt: must be positive, got {}", args.dt));
-    }
-    if !(args.t_end.is_finite() && args.t_end > 0.0) {
-        return Err(format!("--t-end: must be positive, got {}", args.t_end));
-    }
+    // What `run` would refuse (or run empty) in every row.
+    run::check_grid(args.dt, args.t_end)?;
+    check_threads(args.threads)?;
     // The runs are planned before they start: a bound on their number
     // keeps a typo (1e6 × 1e6) from taking the machine's memory.
     let planned = match args.lhs {
@@ -191,6 +211,9 @@ pub fn plan(args: &SweepArgs) -> Result<Plan, String> {
         ..base.clone()
     };
     let table_given = args.reference_file.is_some();
+    // The fixed settings on their own first: an error there is the
+    // `--set`'s, not the `--vary`'s.
+    apply_each(&mut probe.clone(), &args.set, table_given)?;
     for p in &samples {
         let sets = sample_sets(args, &axes, p);
         apply_sets(&mut probe.clone(), &sets, table_given).map_err(|e| {
@@ -310,9 +333,28 @@ pub fn sweep(args: &SweepArgs) -> Result<(), String> {
             .iter()
             .filter_map(|(p, r)| Some((p.clone(), r.as_ref().ok()?[fig]?)))
             .collect();
+        // Rows without the figure (a flight that never happened, a failed
+        // run) are not drawn; the chart says how many, and with none at
+        // all it is an empty chart that says so, not a blank one.
+        let note = match rows.len() - pts.len() {
+            0 => None,
+            _ if pts.is_empty() => Some(format!(
+                "no run has a {}: every row's cell is empty",
+                args.figure
+            )),
+            k => Some(format!(
+                "{k} of {} runs have no {} (not drawn)",
+                rows.len(),
+                args.figure
+            )),
+        };
+        if let Some(n) = &note {
+            let _ = writeln!(std::io::stderr(), "wheelbot: --plot {}: {n}", p.display());
+        }
+        let note = note.as_deref();
         match axes.len() {
-            1 => line_plot(&axes[0].name, &args.figure, &pts, p),
-            2 => map_plot(&axes, &args.figure, &pts, args.lhs.is_none(), p),
+            1 => line_plot(&axes[0], &args.figure, &pts, note, p),
+            2 => map_plot(&axes, &args.figure, &pts, args.lhs.is_none(), note, p),
             _ => Err("--plot: vary one or two parameters".into()),
         }?;
     }
@@ -328,7 +370,8 @@ pub fn sweep(args: &SweepArgs) -> Result<(), String> {
             ),
         );
     }
-    eprintln!(
+    let _ = writeln!(
+        std::io::stderr(),
         "{} runs ({failed} failed) -> {}",
         rows.len(),
         args.out.display()
@@ -354,8 +397,14 @@ fn err(e: impl std::fmt::Display) -> String {
 }
 
 /// The plot's errors, naming its file.
-fn line_plot(x: &str, fig: &str, pts: &[(Vec<f64>, f64)], path: &Path) -> Result<(), String> {
-    draw_line(x, fig, pts, path).map_err(|e| format!("--plot {}: {e}", path.display()))
+fn line_plot(
+    axis: &Vary,
+    fig: &str,
+    pts: &[(Vec<f64>, f64)],
+    note: Option<&str>,
+    path: &Path,
+) -> Result<(), String> {
+    draw_line(axis, fig, pts, note, path).map_err(|e| format!("--plot {}: {e}", path.display()))
 }
 
 fn map_plot(
@@ -363,15 +412,48 @@ fn map_plot(
     fig: &str,
     pts: &[(Vec<f64>, f64)],
     is_grid: bool,
+    note: Option<&str>,
     path: &Path,
 ) -> Result<(), String> {
-    draw_map(axes, fig, pts, is_grid, path).map_err(|e| format!("--plot {}: {e}", path.display()))
+    draw_map(axes, fig, pts, is_grid, note, path)
+        .map_err(|e| format!("--plot {}: {e}", path.display()))
 }
 
-fn draw_line(x: &str, fig: &str, pts: &[(Vec<f64>, f64)], path: &Path) -> Result<(), String> {
+/// `note` in red across the middle of the chart's area.
+fn draw_note<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    note: Option<&str>,
+) -> Result<(), String> {
+    let Some(n) = note else { return Ok(()) };
+    let (w, h) = root.dim_in_pixel();
+    let style =
+        ("sans-serif", 22)
+            .into_font()
+            .color(&RED)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            ));
+    root.draw(&Text::new(
+        n.to_string(),
+        (w as i32 / 2, h as i32 / 2),
+        style,
+    ))
+    .map_err(err)
+}
+
+fn draw_line(
+    axis: &Vary,
+    fig: &str,
+    pts: &[(Vec<f64>, f64)],
+    note: Option<&str>,
+    path: &Path,
+) -> Result<(), String> {
+    let x = axis.name.as_str();
     let root = SVGBackend::new(path, (800, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let (x0, x1) = span(pts.iter().map(|p| p.0[0]));
+    // The varied range, whatever the rows hold.
+    let (x0, x1) = span([axis.lo, axis.hi].into_iter());
     let (y0, y1) = span(pts.iter().map(|p| p.1));
     let mut c = ChartBuilder::on(&root)
         .caption(format!("{fig} over {x}"), ("sans-serif", 20))
@@ -391,6 +473,7 @@ fn draw_line(x: &str, fig: &str, pts: &[(Vec<f64>, f64)], path: &Path) -> Result
         .map_err(err)?;
     c.draw_series(s.iter().map(|&p| Circle::new(p, 3, BLUE.filled())))
         .map_err(err)?;
+    draw_note(&root, note)?;
     root.present().map_err(err)
 }
 
@@ -406,6 +489,7 @@ fn draw_map(
     fig: &str,
     pts: &[(Vec<f64>, f64)],
     is_grid: bool,
+    note: Option<&str>,
     path: &Path,
 ) -> Result<(), String> {
     let root = SVGBackend::new(path, (900, 700)).into_drawing_area();
@@ -421,7 +505,11 @@ fn draw_map(
     let (y0, y1) = span([axes[1].lo - hy, axes[1].hi + hy].into_iter());
     let mut c = ChartBuilder::on(&root)
         .caption(
-            format!("{fig}: {v0:.4} (blue) to {v1:.4} (yellow)"),
+            if pts.is_empty() {
+                format!("{fig}: no values")
+            } else {
+                format!("{fig}: {v0:.4} (blue) to {v1:.4} (yellow)")
+            },
             ("sans-serif", 20),
         )
         .margin(15)
@@ -450,6 +538,7 @@ fn draw_map(
         )
         .map_err(err)?;
     }
+    draw_note(&root, note)?;
     root.present().map_err(err)
 }
 
@@ -466,13 +555,13 @@ mod tests {
             .join("s.svg");
         let name = p.display().to_string();
         let pts = vec![(vec![0.1, 0.2], 1.0), (vec![0.3, 0.4], 2.0)];
-        let e = line_plot("mu", "apex", &pts, &p).unwrap_err();
-        assert!(e.contains(&name), "{e}");
         let axes = [
             Vary::parse("mu=0.1:0.3:2").unwrap(),
             Vary::parse("e_n=0.2:0.4:2").unwrap(),
         ];
-        let e = map_plot(&axes, "apex", &pts, true, &p).unwrap_err();
+        let e = line_plot(&axes[0], "apex", &pts, None, &p).unwrap_err();
+        assert!(e.contains(&name), "{e}");
+        let e = map_plot(&axes, "apex", &pts, true, None, &p).unwrap_err();
         assert!(e.contains(&name), "{e}");
     }
 }

@@ -86,7 +86,16 @@ impl Parametrisation {
 
     /// A starting point: the paper's vertical jump (sampled at the knots
     /// for the free table), clamped into the box.
+    ///
+    /// # Panics
+    /// Where [`try_start`](Self::try_start) fails.
     pub fn start(&self) -> Vec<f64> {
+        self.try_start().expect("a valid speed limit")
+    }
+
+    /// [`start`](Self::start), or why the paper's profile makes no table
+    /// under this speed limit.
+    pub fn try_start(&self) -> Result<Vec<f64>, String> {
         let p = match self.family {
             Family::Paper => PAPER_VERTICAL.to_vec(),
             Family::Knots { .. } => {
@@ -94,12 +103,12 @@ impl Parametrisation {
                     family: Family::Paper,
                     psi_dot_max: self.psi_dot_max,
                 }
-                .table(&PAPER_VERTICAL);
+                .try_table(&PAPER_VERTICAL)?;
                 let r = crate::control::Reference::Table(vj);
                 self.knot_times().iter().map(|&t| r.value(t, 0.0)).collect()
             }
         };
-        self.clamp(&p)
+        Ok(self.clamp(&p))
     }
 
     /// `p` moved into the box.
@@ -139,8 +148,21 @@ impl Parametrisation {
         }
     }
 
+    /// The reference table of parameters `p`.
+    ///
+    /// # Panics
+    /// Where [`try_table`](Self::try_table) fails (never for parameters in
+    /// the box of a limit and a horizon the commands accept).
     pub fn table(&self, p: &[f64]) -> Table {
-        Table::new(self.rows(p)).expect("the families make valid tables")
+        self.try_table(p).expect("the families make valid tables")
+    }
+
+    /// The reference table of parameters `p`, or why it cannot be built
+    /// (knots too close in time for the slope between them, a value past
+    /// the table's range): an error, never a panic, whatever the family's
+    /// numbers.
+    pub fn try_table(&self, p: &[f64]) -> Result<Table, String> {
+        Table::new(self.rows(p)).map_err(|e| format!("the reference table of {p:?}: {e}"))
     }
 }
 

@@ -47,7 +47,10 @@ impl Vary {
         })
     }
 
-    /// The grid values: `n` evenly spaced from `lo` to `hi`, both included.
+    /// The grid values: `n` evenly spaced from `lo` to `hi`, both included,
+    /// as `lo (1 - f) + hi f` with `f = i / (n - 1)`: the ends are the
+    /// bounds exactly and simple points come out exact (`0.2:1.0:3` has
+    /// 0.6, where `lo + (hi - lo) f` gave 0.6000000000000001).
     pub fn values(&self) -> Vec<f64> {
         let n = self.n.unwrap_or(1);
         if n == 1 {
@@ -55,11 +58,8 @@ impl Vary {
         }
         (0..n)
             .map(|i| {
-                if i == n - 1 {
-                    self.hi // exactly the bound, not lo + (n-1) * step
-                } else {
-                    self.lo + (self.hi - self.lo) * i as f64 / (n - 1) as f64
-                }
+                let f = i as f64 / (n - 1) as f64;
+                self.lo * (1.0 - f) + self.hi * f
             })
             .collect()
     }
@@ -184,6 +184,10 @@ mod tests {
         assert_eq!(g[5], vec![0.2, 0.15]);
         assert_eq!(g[53], vec![1.0, 0.15]);
         assert!((g[6][0] - 0.3).abs() < 1e-15);
+        assert_eq!(
+            Vary::parse("mu=0.2:1.0:3").unwrap().values(),
+            [0.2, 0.6, 1.0]
+        );
         assert!(Vary::parse("mu=0.2").is_err());
         assert!(Vary::parse("mu=0.2:x:3").is_err());
         assert!(Vary::parse("mu=0.2:1:0").is_err());
