@@ -38,6 +38,18 @@ enum Command {
     ProxyFmu(handover::Forwarded),
 }
 
+/// Run by the dynamic loader before `main` (an ELF constructor): Rust's
+/// runtime start-up reopens closed standard descriptors on /dev/null
+/// itself, after which a stdout the parent closed could not be told from
+/// one sent to /dev/null on purpose.
+extern "C" fn hold_standard_descriptors_early() {
+    wheelbot::cli::hold_standard_descriptors();
+}
+
+#[used]
+#[link_section = ".init_array"]
+static HOLD_STANDARD_DESCRIPTORS: extern "C" fn() = hold_standard_descriptors_early;
+
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {

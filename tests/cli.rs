@@ -519,3 +519,28 @@ fn the_reference_from_set_and_a_parameter_set_twice_are_refused() {
         &["--set mu", "twice"],
     );
 }
+
+/// Red team: with standard output closed, `--summary-json -` would be
+/// written into the next file opened (`--out`'s CSV took descriptor 1).
+#[test]
+fn a_closed_stdout_is_reported_and_the_csv_stays_a_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("run.csv");
+    let o = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "exec {} simulate --t-end 0.05 --out {} --summary-json - >&-",
+            env!("CARGO_BIN_EXE_wheelbot"),
+            csv.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(err.contains("standard output is closed"), "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(
+        text.starts_with("time,") && !text.contains("\"liftoff"),
+        "{text:.200}"
+    );
+}

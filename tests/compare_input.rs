@@ -281,3 +281,26 @@ fn rows_and_columns_that_cannot_be_one_run_are_refused_by_line() {
         "{err}"
     );
 }
+
+/// Red team: `--summary-json -` with standard output closed lost the
+/// summary and exited 0 (and the next file opened could take the closed
+/// descriptor and get the summary).
+#[test]
+fn a_summary_to_a_closed_stdout_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = simulated_run(dir.path());
+    let before = std::fs::read(&run).unwrap();
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "exec {} compare --hil {} --set contact_model=0 --summary-json - >&-",
+            env!("CARGO_BIN_EXE_wheelbot"),
+            run.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(err.contains("standard output is closed"), "{err}");
+    assert_eq!(std::fs::read(&run).unwrap(), before);
+}

@@ -10,6 +10,7 @@ use crate::sim::{Config, EventKind, Phase, StepError, Stepper};
 use clap::Args;
 use plotters::prelude::*;
 use serde::Serialize;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -480,7 +481,9 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
         plot(&c, p)?;
     }
     let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.4} s"));
-    eprintln!(
+    // Not `eprintln!`: a closed stderr must not turn a result into a panic.
+    let _ = writeln!(
+        std::io::stderr(),
         "{} rows ({} after the simulation's end not compared): psi_dot max |HIL − sim| {:.4} \
          rad/s (rms {:.4}); I_q max {:.4} A (rms {:.4}); lift-off HIL {}, simulation {}, \
          difference {}",
@@ -496,10 +499,7 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
     );
     let json = serde_json::to_string_pretty(&c).expect("the comparison serializes");
     match args.summary_json.as_deref() {
-        Some("-") => {
-            use std::io::Write;
-            writeln!(std::io::stdout(), "{json}").map_err(|e| format!("standard output: {e}"))?
-        }
+        Some("-") => super::to_stdout("the summary", &(json + "\n")),
         Some(f) => std::fs::write(f, json + "\n").map_err(|e| format!("{f}: {e}"))?,
         None => {}
     }

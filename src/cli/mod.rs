@@ -26,8 +26,43 @@ pub const EXIT_STDOUT: i32 = 3;
 pub fn to_stdout(what: &str, text: &str) {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
-    if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+    let written = if STDOUT_WAS_CLOSED.load(std::sync::atomic::Ordering::Relaxed) {
+        Err(std::io::Error::other("standard output is closed"))
+    } else {
+        out.write_all(text.as_bytes()).and_then(|()| out.flush())
+    };
+    if let Err(e) = written {
         let _ = writeln!(std::io::stderr(), "wheelbot: writing {what} to stdout: {e}");
         std::process::exit(EXIT_STDOUT);
+    }
+}
+
+/// Standard output was closed when the command started (see
+/// [`hold_standard_descriptors`]).
+pub static STDOUT_WAS_CLOSED: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
+/// Call before `main` (the binary's ELF constructor), before any file is
+/// opened. A standard descriptor
+/// the parent closed (`>&-`) would be the first one the next open takes:
+/// `--out`'s CSV would then get the summary meant for standard output (and
+/// Rust's stdout takes a closed descriptor for success, so nothing would
+/// say so). /dev/null holds its place, and [`to_stdout`] reports it.
+pub fn hold_standard_descriptors() {
+    for fd in 0..3 {
+        // SAFETY: fcntl/open/dup2/close on plain integers, before any
+        // other thread exists.
+        unsafe {
+            if libc::fcntl(fd, libc::F_GETFD) == -1 {
+                if fd == 1 {
+                    STDOUT_WAS_CLOSED.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+                let null = libc::open(c"/dev/null".as_ptr(), libc::O_RDWR);
+                if null >= 0 && null != fd {
+                    libc::dup2(null, fd);
+                    libc::close(null);
+                }
+            }
+        }
     }
 }
