@@ -19,7 +19,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Simulate a reference profile until the first landing; write CSV, plot, summary.
+    /// Simulate a reference profile (to --t-end; the paper's model to its first landing); write CSV, plot, summary.
     Simulate(SimulateArgs),
     /// Compare a HIL run's CSV (`hil-run --csv`) with the simulation of the
     /// driver's velocity loop (control_mode = 2): psi_dot, I_q, lift-off.

@@ -544,3 +544,32 @@ fn a_closed_stdout_is_reported_and_the_csv_stays_a_csv() {
         "{text:.200}"
     );
 }
+
+/// Red team, third round: `--out` naming the `--reference-file` replaced
+/// the user's table with the run's CSV.
+#[test]
+fn no_output_may_overwrite_the_reference_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = dir.path().join("r.csv");
+    std::fs::write(&table, "0,0\n1,-30\n2,200\n").unwrap();
+    for opt in ["--out", "--summary-json", "--plot"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_wheelbot"))
+            .args([
+                "simulate",
+                "--reference-file",
+                table.to_str().unwrap(),
+                "--t-end",
+                "2",
+            ])
+            .args([opt, table.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{opt}: {err}");
+        assert!(err.contains("same file"), "{opt}: {err}");
+        assert_eq!(
+            std::fs::read_to_string(&table).unwrap(),
+            "0,0\n1,-30\n2,200\n"
+        );
+    }
+}

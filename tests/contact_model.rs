@@ -521,3 +521,71 @@ fn friction_opposes_every_slide_after_every_reversal() {
         }
     }
 }
+
+/// Red team, third round: (1) at rtol 1e-8 a slip start located a hair
+/// before its root stuck again at once, and the exemption of the event just
+/// located hid the real crossing: the hoop rolled for 34 ms needing up to
+/// 4 % more friction than mu lambda_2; (2) with a light hoop a slip
+/// reversal was undone and redone at one instant (the contact point's
+/// speed at the located root, 5e-8 m/s, was read as sliding back).
+/// Rolling rows stay inside the friction cone, slipping rows on its edge
+/// against the motion, and no instant has two reversals, over tolerances
+/// and hoop masses that produce both.
+#[test]
+fn rolling_stays_in_the_cone_and_a_reversal_is_not_undone() {
+    let cases = [
+        (1e-9, 0.475),
+        (1e-8, 0.475),
+        (1e-7, 0.475),
+        (1e-6, 0.01),
+        (1e-9, 0.01),
+    ];
+    for (rtol, m_o) in cases {
+        let cfg = Config {
+            params: Params {
+                m_o,
+                i_o: m_o * 0.076 * 0.076,
+                ..Params::default()
+            },
+            ..full(Profile::VerticalJump, rtol)
+        };
+        let p = cfg.params;
+        let tr = trace(cfg, 8.0);
+        for (kind, o) in &tr {
+            if kind.is_some() {
+                continue; // event rows are the instants of switching
+            }
+            let slack = 1e-6 * (1.0 + o.lambda_2.abs());
+            match o.phase {
+                Phase::Rolling => assert!(
+                    o.lambda_1.abs() <= p.mu * o.lambda_2 + slack,
+                    "rtol {rtol}, m_o {m_o}, t = {}: rolling with lambda_1 {} against mu lambda_2 {}",
+                    o.time,
+                    o.lambda_1,
+                    p.mu * o.lambda_2
+                ),
+                Phase::Slipping if o.v_slip.abs() > 1e-6 => assert!(
+                    o.lambda_1 * o.v_slip > 0.0,
+                    "rtol {rtol}, m_o {m_o}, t = {}: lambda_1 {} while v_slip {}",
+                    o.time,
+                    o.lambda_1,
+                    o.v_slip
+                ),
+                _ => {}
+            }
+        }
+        let reversals: Vec<f64> = tr
+            .iter()
+            .filter(|e| e.0 == Some(EventKind::SlipReversal))
+            .map(|e| e.1.time)
+            .collect();
+        for w in reversals.windows(2) {
+            assert!(
+                w[1] - w[0] > 1e-9,
+                "rtol {rtol}, m_o {m_o}: reversals at {} and {}",
+                w[0],
+                w[1]
+            );
+        }
+    }
+}

@@ -286,6 +286,12 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
     );
     outs.extend(args.animate.as_deref().map(|p| ("--animate", p)));
     outs.extend(summary.as_deref().map(|p| ("--summary-json", p)));
+    // The input too: no output may overwrite the user's reference table.
+    if let Some(input) = args.reference_file.as_deref() {
+        let mut all = vec![("--reference-file", input)];
+        all.extend(outs.iter().copied());
+        outputs::check_distinct(&all)?;
+    }
     let made = outputs::check_writable(&outs)?;
     let r = cfg.params.r;
     let params = cfg.params;

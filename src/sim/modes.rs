@@ -197,7 +197,7 @@ impl Stepper {
         let (seg, _) = self.segment(self.cur.t);
         let u = self.demand(seg, self.cur.t, &self.cur.y);
         self.cur.mode.sat = Saturation::of(u, self.cfg.params.tau_max);
-        self.settle_contact(seg)?;
+        self.settle_contact(seg, false)?;
         self.cur.f = self.rhs(self.cur.mode, seg, self.cur.t, &self.cur.y);
         self.stats.rhs_evals += 1;
         Ok(())
@@ -207,7 +207,7 @@ impl Stepper {
     /// time event (a torque step at a breakpoint or an input change) can
     /// take the friction out of its cone or the normal force below zero
     /// at once. Rolling may give way to slipping, either to flight.
-    fn settle_contact(&mut self, seg: Segment) -> Result<(), StepError> {
+    fn settle_contact(&mut self, seg: Segment, at_rest: bool) -> Result<(), StepError> {
         for _ in 0..3 {
             let mode = self.cur.mode;
             let (t, y) = (self.cur.t, self.cur.y);
@@ -244,14 +244,14 @@ impl Stepper {
                     }
                     if self.switch_value(Switch::Liftoff, mode, seg, t, &y) <= 0.0 {
                         self.lift_off();
-                    } else if let Some(forward) = self.slides_against(mode) {
+                    } else if let Some(forward) = self.slides_against(mode).filter(|_| !at_rest) {
                         // The contact point moves against the slip's
                         // direction: a crossing of v_c = 0 went unseen
                         // (a tangency between samples). The slip goes the
                         // way the point moves.
                         self.cur.mode.contact = Contact::Slipping { forward };
                         self.reverse_slip();
-                    } else if !self.slip_direction_holds(mode, seg) {
+                    } else if !self.slip_direction_holds(mode, seg, at_rest) {
                         // A new torque (a time event) can turn the contact
                         // point back the instant it started to slide, when
                         // its velocity is still zero: the slip-end switch
@@ -259,7 +259,7 @@ impl Stepper {
                         self.end_slip(seg)?;
                         let mode = self.cur.mode;
                         if matches!(mode.contact, Contact::Slipping { .. })
-                            && !self.slip_direction_holds(mode, seg)
+                            && !self.slip_direction_holds(mode, seg, at_rest)
                         {
                             return Err(StepError::Contact {
                                 what: "the contact point can slide neither way and rolling needs \
@@ -290,17 +290,19 @@ impl Stepper {
     /// The slip direction agrees with the contact point's motion: it
     /// moves that way, or it is at rest (to rounding) and accelerates that
     /// way.
-    fn slip_direction_holds(&self, mode: Mode, seg: Segment) -> bool {
+    fn slip_direction_holds(&self, mode: Mode, seg: Segment, at_rest_now: bool) -> bool {
         let p = &self.cfg.params;
         let y = &self.cur.y;
         let sigma = mode.contact.sigma();
         let v = sigma * dynamics::contact_velocity(p, y);
         let tiny = at_rest(p, y);
-        if v > tiny {
-            return true;
-        }
-        if v < -tiny {
-            return false;
+        if !at_rest_now {
+            if v > tiny {
+                return true;
+            }
+            if v < -tiny {
+                return false;
+            }
         }
         let tau = self.torque(mode, seg, self.cur.t, y);
         let a = dynamics::slipping(p, y, tau, sigma);
@@ -491,6 +493,7 @@ impl Stepper {
 
     pub(super) fn apply_switch(&mut self, sw: Switch) -> Result<(), StepError> {
         self.cur.just = Some(sw);
+        let contact_before = self.cur.mode.contact;
         let (seg, _) = self.segment(self.cur.t);
         match sw {
             Switch::Liftoff => self.lift_off(),
@@ -514,8 +517,23 @@ impl Stepper {
         }
         if !self.cur.ended {
             // A torque change (saturation), a new contact mode or an
-            // impact can itself change the contact at once.
-            self.settle_contact(seg)?;
+            // impact can itself change the contact at once. At a slip's
+            // end the contact point is at rest by construction, to the
+            // root's accuracy: which way it slides next is the forces'
+            // call (`end_slip`), not that of its leftover speed.
+            self.settle_contact(seg, sw == Switch::SlipEnd)?;
+        }
+        // A contact switch that came back to the contact it left (a slip
+        // start located a hair before its root, whose slip the forces then
+        // refused: it sticks again) has not used up its root: the crossing
+        // is still ahead, and exempting the switch would hide it (the hoop
+        // rolled on outside the friction cone).
+        let contact_switch = matches!(
+            sw,
+            Switch::Liftoff | Switch::SlipForward | Switch::SlipBackward | Switch::SlipEnd
+        );
+        if contact_switch && self.cur.mode.contact == contact_before {
+            self.cur.just = None;
         }
         self.cur.f = self.rhs(self.cur.mode, seg, self.cur.t, &self.cur.y);
         self.stats.rhs_evals += 1;
