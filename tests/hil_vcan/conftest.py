@@ -112,7 +112,7 @@ def run_keeping_pace(start_emulator, tmp_path, *args, tries=6):
     pytest.skip(f"UML could not keep pace in {tries} runs (host too loaded): {r.stderr.splitlines()[-1]}")
 
 
-def run_clean(start_emulator, tmp_path, step, *args, tries=5):
+def run_clean(start_emulator, tmp_path, step, *args, tries=8):
     """hil-run until a run keeps within two steps of its schedule (UML's
     timer tick is 10 ms): the body model takes each measured change of
     psi' to have happened within its step, so a later step shows it an
@@ -125,7 +125,12 @@ def run_clean(start_emulator, tmp_path, step, *args, tries=5):
         r, report = run_keeping_pace(start_emulator, tmp_path, "--step", str(step), *args)
         if r.returncode != 0:
             return r, report, False
-        late = json.loads(r.stdout)["loop"]["lateness"]["max_us"] * 1e-6
+        loop = json.loads(r.stdout)["loop"]
+        # Both: a step that woke late, and a set-point that went out late
+        # (in torque mode the driver then held the previous torque longer
+        # than the body model assumes; a clean-looking run once lifted
+        # off 0.13 s early this way).
+        late = max(loop["lateness"]["max_us"], loop["setpoint_lateness"]["max_us"]) * 1e-6
         if late <= 2 * step:
             return r, report, True
         print(f"hil-run fell {late * 1e3:.1f} ms behind at worst (UML stalled); once more")
