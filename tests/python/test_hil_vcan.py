@@ -2,6 +2,7 @@
 machine's kernel has no CAN; scripts/uml-vcan.sh boots one that has, with
 vcan0, and the host's files through hostfs)."""
 
+import re
 import subprocess
 import sys
 
@@ -19,4 +20,5 @@ def test_socketcan_tests_pass_inside_user_mode_linux():
     print(r.stdout)
     print(r.stderr, file=sys.stderr)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-    assert " passed" in r.stdout and "failed" not in r.stdout
+    # (An expected failure is reported as "xfailed": not a failure.)
+    assert " passed" in r.stdout and not re.search(r"\b\d+ failed\b", r.stdout)
