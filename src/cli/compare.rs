@@ -439,15 +439,6 @@ pub fn config_from(args: &CompareArgs) -> Result<Config, String> {
     Ok(cfg)
 }
 
-/// Two paths that name one file (as given, or once resolved).
-fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
-    a == b
-        || matches!(
-            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
-            (Ok(x), Ok(y)) if x == y
-        )
-}
-
 pub fn run(args: &CompareArgs) -> Result<(), String> {
     // No output may overwrite the input or the other output.
     let summary = args
@@ -461,11 +452,11 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
     ];
     for (i, (name, p)) in outputs.iter().enumerate() {
         let Some(p) = p else { continue };
-        if same_file(p, &args.hil) {
+        if super::outputs::same_file(p, &args.hil) {
             return Err(format!("{name} {} is the --hil input", p.display()));
         }
         for (other, q) in &outputs[..i] {
-            if q.is_some_and(|q| same_file(p, q)) {
+            if q.is_some_and(|q| super::outputs::same_file(p, q)) {
                 return Err(format!("{name} {} is also {other}", p.display()));
             }
         }

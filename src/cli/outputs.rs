@@ -67,6 +67,12 @@ pub fn check_distinct(paths: &[(&str, &Path)]) -> Result<(), String> {
     Ok(())
 }
 
+/// `a` and `b` name one file: the same path as given, or the same file
+/// where they point (as [`check_distinct`] compares them).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    a == b || identity(a).is_some_and(|x| identity(b).as_ref() == Some(&x))
+}
+
 /// What [`check_distinct`] compares: the resolved path, or an existing
 /// file's device and inode.
 #[derive(Debug, PartialEq)]

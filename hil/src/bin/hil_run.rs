@@ -18,7 +18,7 @@
 use clap::{Parser, ValueEnum};
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use wheelbot::control::{ControlMode, Profile, Reference};
@@ -202,12 +202,7 @@ fn check_args(a: &Args) -> Result<(), String> {
         })?;
     }
     if let (Some(csv), Some(log)) = (&a.csv, &a.can_log) {
-        let same = csv == log
-            || matches!(
-                (std::fs::canonicalize(csv), std::fs::canonicalize(log)),
-                (Ok(x), Ok(y)) if x == y
-            );
-        if same {
+        if wheelbot::cli::outputs::same_file(csv, log) {
             return Err(format!(
                 "--csv and --can-log are one file ({}): each needs its own",
                 csv.display()
@@ -577,31 +572,11 @@ extern "C" fn block_signals_early() {
     unsafe {
         libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
     }
-    // A standard descriptor the parent closed (`>&-`) would be the first
-    // one the next open takes: the CSV or the CAN log would then get the
-    // summary (and Rust's stdout takes a closed descriptor for success, so
-    // the summary would vanish without a word). /dev/null holds its place,
-    // and the summary reports that it could not be written.
-    for fd in 0..3 {
-        // SAFETY: fcntl/open/dup2 on plain integers; single-threaded.
-        unsafe {
-            if libc::fcntl(fd, libc::F_GETFD) == -1 {
-                if fd == 1 {
-                    STDOUT_WAS_CLOSED.store(true, Ordering::Relaxed);
-                }
-                let null = libc::open(c"/dev/null".as_ptr(), libc::O_RDWR);
-                if null >= 0 && null != fd {
-                    libc::dup2(null, fd);
-                    libc::close(null);
-                }
-            }
-        }
-    }
+    // A standard descriptor the parent closed (`>&-`) must not be taken
+    // by the CSV or the CAN log (the summary would land there): held by
+    // /dev/null, and remembered, before Rust's start-up reopens it itself.
+    wheelbot::cli::hold_standard_descriptors();
 }
-
-/// Standard output was closed when the process started (see
-/// [`block_signals_early`]).
-static STDOUT_WAS_CLOSED: AtomicBool = AtomicBool::new(false);
 
 #[used]
 #[link_section = ".init_array"]
@@ -646,7 +621,7 @@ fn main() {
     if let Some(s) = summary {
         let mut out = std::io::stdout().lock();
         // A closed pipe is EPIPE here (Rust ignores SIGPIPE), not a panic.
-        let written = if STDOUT_WAS_CLOSED.load(Ordering::Relaxed) {
+        let written = if wheelbot::cli::STDOUT_WAS_CLOSED.load(Ordering::Relaxed) {
             Err(std::io::Error::other("standard output is closed"))
         } else {
             writeln!(out, "{s}").and_then(|()| out.flush())
