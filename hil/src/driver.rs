@@ -687,6 +687,17 @@ impl Tinymovr {
                             continue;
                         }
                         self.frames += 1;
+                        // Every frame on an id we read is decoded, the
+                        // ones we then skip too: a malformed frame is a
+                        // fault of the driver (or of a second node on its
+                        // id) whatever request it answers.
+                        let j = (0..N).find(|&k| f.id == ids[k]).expect("one of ours");
+                        let value = Value::decode(tys[j], f.payload()).map_err(|e| {
+                            HilError::MalformedReply {
+                                endpoint: names[j],
+                                detail: e,
+                            }
+                        })?;
                         if self.rounds.received(f.id, Instant::now()) != Reply::Current {
                             continue;
                         }
@@ -697,12 +708,7 @@ impl Tinymovr {
                         };
                         self.missed = 0;
                         self.unanswered_since = None;
-                        got[k] = Some(Value::decode(tys[k], f.payload()).map_err(|e| {
-                            HilError::MalformedReply {
-                                endpoint: names[k],
-                                detail: e,
-                            }
-                        })?);
+                        got[k] = Some(value);
                     }
                     Some(BusEvent::Error {
                         bus_off,

@@ -16,9 +16,11 @@ use std::time::Duration;
 use wheelbot::sim::Plant;
 use wheelbot_hil::driver::{rad_to_ticks, HilError, IdleOutcome, Tinymovr};
 use wheelbot_hil::emulator::{Emulator, Faults, IdleCause};
+use wheelbot_hil::frame::Frame;
 use wheelbot_hil::plant::{HilOptions, HilPlant};
 use wheelbot_hil::tinymovr::frame_id;
 use wheelbot_hil::tinymovr::spec::{Ep, FIRMWARES, SENSOR_ERROR_READING_UNSTABLE, STATE_IDLE};
+use wheelbot_hil::transport::{Bus, BusEvent};
 
 /// Time from the injected fault to the end of closed loop, on the
 /// emulator's clock.
@@ -157,6 +159,66 @@ fn a_short_reply_is_a_fault() {
     let e = emu.finish();
     assert_eq!(e.state, STATE_IDLE, "{err}; {}", e.report());
     fault_row("a reply one byte short", &err, to_idle(&e));
+}
+
+/// The device's end of the wire: after its `after`-th reply on `id`, the
+/// same reply again, one byte short (a driver, or a second node on our
+/// id, that sends a frame no request of the round is waiting for).
+struct ShortEcho<B: Bus> {
+    inner: B,
+    id: u32,
+    after: u64,
+    seen: u64,
+}
+
+impl<B: Bus> Bus for ShortEcho<B> {
+    fn send(&mut self, f: &Frame) -> std::io::Result<()> {
+        self.inner.send(f)?;
+        if f.id == self.id && !f.rtr {
+            self.seen += 1;
+            if self.seen == self.after {
+                let short = &f.payload()[..f.payload().len() - 1];
+                self.inner.send(&Frame::data(f.id, short))?;
+            }
+        }
+        Ok(())
+    }
+    fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<BusEvent>> {
+        self.inner.recv(timeout)
+    }
+}
+
+#[test]
+fn a_short_frame_that_answers_no_request_is_a_fault_too() {
+    // Found in UML on a starved host: the one short reply came after the
+    // host had asked again (a second answer, or one to a request taken
+    // as lost), was skipped unread, and the run completed as if the
+    // driver were sound. A malformed frame on an id we read is a fault
+    // whatever request it answers.
+    let _one = serial();
+    let fw = &FIRMWARES[0];
+    let vel_id = frame_id(1, fw.hash8(), fw.id(Ep::VelEstimate));
+    let (bus, emu) = emulator_with(fw, Faults::default(), move |b| {
+        Box::new(ShortEcho {
+            inner: b,
+            id: vel_id,
+            after: 50,
+            seen: 0,
+        })
+    });
+    let driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
+    let mut hil = HilPlant::with_options(driver, vertical_jump(), lenient()).unwrap();
+    let err = run_until_error(&mut hil, 1.0).expect("the short frame ends the run");
+    assert!(
+        err.contains("malformed reply")
+            && err.contains("sensors.user_frame.velocity_estimate")
+            && err.contains("takes 4 bytes, got 3"),
+        "{err}"
+    );
+    assert!(err.contains("the driver was sent to IDLE"), "{err}");
+    drop(hil);
+    let e = emu.finish();
+    assert_eq!(e.state, STATE_IDLE, "{err}; {}", e.report());
 }
 
 #[test]

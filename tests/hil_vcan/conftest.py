@@ -12,10 +12,16 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 BIN = ROOT / "target" / "release"
 
 # For runs that test something else than keeping pace: a rate that UML's
-# one slow CPU keeps, and a watchdog and a lateness bound above its stalls
-# (UML is one host process; on a loaded host it stalls for a few hundred
-# ms at times).
-PACE = ("--step", "0.005", "--watchdog", "2.0", "--max-lateness", "1.5")
+# one slow CPU keeps, and a watchdog, a lateness bound and a count of
+# missed replies above its stalls (UML is one host process; on a loaded
+# host it stalls for a few hundred ms at times, and a slow one kept its
+# loop 16 ms late for a second in CI: with the default 3 x 20 ms the host
+# gave up on a driver that was only starved of CPU, as the driver of a
+# test with a 40 ms late reply was).
+# (The reply timeout stays the default 20 ms.) PACE_OWN_MISSED is for a
+# test that sets its own count (an option may be given once).
+PACE_OWN_MISSED = ("--step", "0.005", "--watchdog", "2.0", "--max-lateness", "1.5")
+PACE = PACE_OWN_MISSED + ("--max-missed", "20")
 
 
 class Emu:

@@ -7,7 +7,7 @@ import subprocess
 
 import can
 import pytest
-from conftest import PACE, ROOT, hil_run, run_clean
+from conftest import PACE, PACE_OWN_MISSED, ROOT, hil_run, run_clean
 
 HASH_3_1 = 0x3918582E
 
@@ -116,7 +116,7 @@ def test_hil_vertical_jump_at_200_hz_keeps_pace_and_jumps_as_simulated(emulator,
 
 def test_a_silent_emulator_ends_the_run_in_idle_within_the_timeout(emulator, tmp_path):
     emulator("--silent-after", "1.0")
-    r, log, _, _ = hil_run(tmp_path, *PACE, "--reply-timeout", "0.02", "--max-missed", "3")
+    r, log, _, _ = hil_run(tmp_path, *PACE_OWN_MISSED, "--reply-timeout", "0.02", "--max-missed", "3")
     assert r.returncode == 1 and "no reply" in r.stderr, r.stderr
     msgs = list(can.CanutilsLogReader(str(log)))
     replies = [m for m in msgs if not m.is_remote_frame and (m.arbitration_id & 0xFFF) in (58, 59, 36, 21)]

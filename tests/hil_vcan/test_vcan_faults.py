@@ -7,6 +7,7 @@ the time measured on the emulator's clock from the fault (or from the
 signal) to its leaving closed loop."""
 
 import json
+import re
 import signal
 import struct
 import subprocess
@@ -28,6 +29,12 @@ TICK = 0.01
 
 def last_line(stderr):
     return [line for line in stderr.splitlines() if line.startswith("hil-run:")][-1]
+
+
+def host_stalled(stderr):
+    """The host's loop report says it missed deadlines or fell behind."""
+    m = re.search(r"(\d+) missed deadlines", stderr)
+    return "fell behind" in stderr or (m is not None and int(m.group(1)) > 0)
 
 
 def idle_after_fault(emu_err):
@@ -56,14 +63,17 @@ def run_fault(emulator, tmp_path, emu_args, expect, name):
 def test_a_late_reply_is_matched_and_its_duplicate_dropped(emulator, tmp_path):
     # One 40 ms stall: the host (20 ms reply timeout) asks again; the
     # duplicate must be dropped, the run goes on to the landing.
-    # A run stopped for falling behind (UML stalled) is no result: again,
-    # with a fresh emulator (its late reply is spent).
-    for _ in range(3):
+    # A failed run in which the host itself missed deadlines (UML starved
+    # of CPU: both ends stalled) is no result: again, with a fresh emulator
+    # (its late reply is spent). A host that mishandles the duplicate fails
+    # every time, stalled or not.
+    for _ in range(4):
         emu = emulator("--tick", "0.001", "--late-after", "1.0", "--late-by", "0.04")
         r, _, _, _ = hil_run(tmp_path, *PACE)
         err = emu.stop()
-        if r.returncode == 0 or "fell behind" not in r.stderr:
+        if r.returncode == 0 or not host_stalled(r.stderr):
             break
+        print("hil-run stalled (UML starved); once more:", last_line(r.stderr))
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert s["error"] is None and s["stale_replies"] >= 1, s
