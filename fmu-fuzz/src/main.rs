@@ -29,7 +29,7 @@ struct Args {
     /// A call that takes longer than this (s) is a hang.
     #[arg(long, default_value_t = 10.0)]
     call_timeout: f64,
-    /// Print every call (to reproduce a finding: one seed, `--calls` up to it).
+    /// Print every call (to read the calls leading to a finding: one seed, `--calls` up to it).
     #[arg(long)]
     trace: bool,
     /// Run one seed in this process (what the parent starts).
@@ -127,6 +127,7 @@ fn main() -> ExitCode {
                     "model_failures",
                     "crafted_refused",
                     "crafted_accepted",
+                    "state_calls_unknown",
                 ] {
                     let add = v[key].as_u64().unwrap_or(0);
                     match key {
@@ -136,6 +137,7 @@ fn main() -> ExitCode {
                         "steps_discard" => all.steps_discard += add,
                         "model_failures" => all.model_failures += add,
                         "crafted_refused" => all.crafted_refused += add,
+                        "state_calls_unknown" => all.state_calls_unknown += add,
                         _ => all.crafted_accepted += add,
                     }
                 }
@@ -169,6 +171,7 @@ fn main() -> ExitCode {
         "model_failures": all.model_failures,
         "crafted_refused": all.crafted_refused,
         "crafted_accepted": all.crafted_accepted,
+        "state_calls_unknown": all.state_calls_unknown,
         "seconds": started.elapsed().as_secs_f64(),
         "findings": all.findings,
     });

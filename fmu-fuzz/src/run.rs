@@ -57,6 +57,9 @@ pub struct Totals {
     /// accepted; an accepted one must not make a later call misbehave.
     pub crafted_refused: u64,
     pub crafted_accepted: u64,
+    /// Calls that make, restore or free an FMU state on an instance whose
+    /// state the oracle does not know (after an accepted crafted state).
+    pub state_calls_unknown: u64,
     /// The first unexpected answers, described.
     pub findings: Vec<String>,
 }
@@ -154,6 +157,7 @@ impl<'t> Fuzzer<'t> {
         while self.totals.calls < n {
             self.action();
         }
+        self.audit_states();
         while let Some(i) = self.insts.pop() {
             self.raw("fmi2FreeInstance", |f| {
                 // SAFETY: a live instance of this FMU.
@@ -450,6 +454,19 @@ impl<'t> Fuzzer<'t> {
                     );
                 }
                 if !abs.known {
+                    if matches!(
+                        func,
+                        Func::GetState | Func::SetState | Func::FreeState | Func::Deserialize
+                    ) {
+                        // Nothing to expect, but the book of states is
+                        // kept: a state made or freed here and not
+                        // written down read, once its address was reused,
+                        // as a wrong answer of the FMU (CI: "fmi2GetFMUstate
+                        // answered 0, expected [3]"). The bodies change
+                        // the book only on the answer they are given.
+                        self.totals.state_calls_unknown += 1;
+                        let _ = body(self, i, s);
+                    }
                     if s == oracle::FATAL {
                         self.unexpected(format!("{name} answered fmi2Fatal"));
                     }
@@ -1060,6 +1077,12 @@ impl<'t> Fuzzer<'t> {
     fn get_state(&mut self) {
         let fresh = self.chance(0.8);
         let (p, rec) = if fresh { (0, None) } else { self.state_arg() };
+        self.get_state_at(p, rec);
+    }
+
+    /// fmi2GetFMUstate into `p` (0: a new state; else the state of record
+    /// `rec`, if it is a live one, to overwrite).
+    fn get_state_at(&mut self, p: usize, rec: Option<usize>) {
         let mut slot: Fmi2FmuState = p as *mut c_void;
         let sp: *mut Fmi2FmuState = &mut slot;
         let make = move |f: &fmi_import::raw::Functions, c: *mut c_void| {
@@ -1083,7 +1106,9 @@ impl<'t> Fuzzer<'t> {
             }
             match rec {
                 Some(k) if me.states[k].owner == owner => {
-                    me.states[k].snap = snap;
+                    if s == oracle::OK {
+                        me.states[k].snap = snap;
+                    }
                     vec![oracle::OK]
                 }
                 _ => vec![oracle::ERROR],
@@ -1098,13 +1123,15 @@ impl<'t> Fuzzer<'t> {
             // SAFETY: the FMU must check the state pointer.
             unsafe { (f.set_fmu_state)(c, p as *mut c_void) }
         };
-        self.call(Func::SetState, "fmi2SetFMUstate", make, |me, i, _| {
+        self.call(Func::SetState, "fmi2SetFMUstate", make, |me, i, s| {
             let owner = me.insts[i].ptr;
             match rec {
                 Some(k) if me.states[k].owner == owner => {
-                    match me.states[k].snap.clone() {
-                        Some(a) => me.insts[i].abs = a,
-                        None => me.insts[i].abs.known = false,
+                    if s == oracle::OK {
+                        match me.states[k].snap.clone() {
+                            Some(a) => me.insts[i].abs = a,
+                            None => me.insts[i].abs.known = false,
+                        }
                     }
                     vec![oracle::OK]
                 }
@@ -1120,6 +1147,12 @@ impl<'t> Fuzzer<'t> {
         } else {
             self.state_arg()
         };
+        self.free_state_at(null_arg, p, rec);
+    }
+
+    /// fmi2FreeFMUstate of `p` (the state of record `rec`, if live), or
+    /// with a NULL argument.
+    fn free_state_at(&mut self, null_arg: bool, p: usize, rec: Option<usize>) {
         let mut slot: Fmi2FmuState = p as *mut c_void;
         let sp: *mut Fmi2FmuState = if null_arg { ptr::null_mut() } else { &mut slot };
         let make = move |f: &fmi_import::raw::Functions, c: *mut c_void| {
@@ -1148,6 +1181,64 @@ impl<'t> Fuzzer<'t> {
             }
         });
         self.forget_dead_states();
+    }
+
+    /// At the end of a run, the fuzzer's book of states against the FMU's:
+    /// every state the book holds live answers its owner, and every freed
+    /// address it remembers (not reused since) is refused by every
+    /// instance. A state made or freed without the book knowing would,
+    /// once its address is reused, read as a wrong answer of the FMU.
+    fn audit_states(&mut self) {
+        let insts: Vec<usize> = self.insts.iter().map(|i| i.ptr).collect();
+        let live: Vec<(usize, usize)> = self
+            .states
+            .iter()
+            .filter(|s| s.live)
+            .map(|s| (s.ptr, s.owner))
+            .collect();
+        let dead: Vec<usize> = self
+            .states
+            .iter()
+            .filter(|s| !s.live && !live.iter().any(|&(p, _)| p == s.ptr))
+            .map(|s| s.ptr)
+            .collect();
+        for (p, owner) in live {
+            if !insts.contains(&owner) {
+                self.unexpected(format!(
+                    "audit: the book holds state {p:#x} live for a freed instance"
+                ));
+                continue;
+            }
+            let s = self.state_size(owner, p);
+            if s != oracle::OK {
+                self.unexpected(format!(
+                    "audit: state {p:#x}, live in the book, answers {s} to its owner"
+                ));
+            }
+        }
+        for p in dead {
+            for &c in &insts {
+                let s = self.state_size(c, p);
+                if s != oracle::ERROR {
+                    self.unexpected(format!(
+                        "audit: state {p:#x}, freed in the book, answers {s}"
+                    ));
+                }
+            }
+        }
+        for i in &mut self.insts {
+            let _ = i.log.take();
+        }
+    }
+
+    fn state_size(&mut self, c: usize, p: usize) -> i32 {
+        let mut size = 0usize;
+        let zp: *mut usize = &mut size;
+        self.raw("fmi2SerializedFMUstateSize", |f| {
+            // SAFETY: a live instance of this FMU and a writable size_t; the
+            // FMU must check the state pointer.
+            unsafe { (f.serialized_fmu_state_size)(c as *mut c_void, p as *mut c_void, zp) }
+        })
     }
 
     /// Keeps a few freed states (stale pointers are good inputs) and drops
@@ -1400,5 +1491,62 @@ impl<'t> Fuzzer<'t> {
                 vec![oracle::ERROR]
             }
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    fn fmu() -> Target {
+        let path = std::env::var_os("WHEELBOT_FMU").map_or_else(
+            || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/WheelPendulum.fmu"),
+            PathBuf::from,
+        );
+        Target::open(&path)
+            .unwrap_or_else(|e| panic!("{e} (build it: `cargo run --release -p fmu`)"))
+    }
+
+    #[test]
+    fn the_book_of_states_is_kept_while_the_oracle_knows_nothing_of_the_instance() {
+        let t = fmu();
+        let progress = Progress::default();
+        let mut f = Fuzzer::new(&t, 7, false, &progress);
+        while f.insts.is_empty() {
+            f.instantiate();
+        }
+        // As after an accepted crafted state: the oracle expects nothing.
+        f.insts[0].abs.known = false;
+        f.next_who = Some(Who::Live(0));
+        f.get_state_at(0, None);
+        let made: Vec<usize> = f.states.iter().filter(|s| s.live).map(|s| s.ptr).collect();
+        assert_eq!(made.len(), 1, "the state made is in the book");
+        f.next_who = Some(Who::Live(0));
+        f.free_state_at(false, made[0], Some(0));
+        assert!(!f.states[0].live, "the state freed is marked freed");
+        f.audit_states();
+        assert_eq!(f.totals.unexpected, 0, "{:?}", f.totals.findings);
+        assert_eq!(f.totals.state_calls_unknown, 2);
+        f.run(0);
+    }
+
+    #[test]
+    fn the_audit_finds_a_state_the_book_does_not_know() {
+        let t = fmu();
+        let progress = Progress::default();
+        let mut f = Fuzzer::new(&t, 7, false, &progress);
+        while f.insts.is_empty() {
+            f.instantiate();
+        }
+        f.next_who = Some(Who::Live(0));
+        f.get_state_at(0, None);
+        let p = f.states[0].ptr;
+        // The book says freed; the FMU still has it.
+        f.states[0].live = false;
+        f.audit_states();
+        assert_eq!(f.totals.unexpected, 1, "{:?}", f.totals.findings);
+        assert!(f.totals.findings[0].contains(&format!("{p:#x}")));
+        f.run(0);
     }
 }

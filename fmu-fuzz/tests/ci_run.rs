@@ -26,5 +26,9 @@ fn a_hundred_thousand_random_calls_find_nothing() {
     assert!(v["steps_ok"].as_u64().unwrap() > 1000, "{text}");
     assert!(v["steps_discard"].as_u64().unwrap() > 0, "{text}");
     assert!(v["states"].as_u64().unwrap() > 100, "{text}");
+    // ... and state calls on instances whose state the oracle no longer
+    // knows (after an accepted crafted state), whose bookkeeping the
+    // end-of-run audit checks (about 10 to 20 per 10^5 calls).
+    assert!(v["state_calls_unknown"].as_u64().unwrap() > 0, "{text}");
     assert!(out.status.success(), "{text}");
 }

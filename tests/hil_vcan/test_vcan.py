@@ -104,8 +104,10 @@ def test_hil_vertical_jump_at_200_hz_keeps_pace_and_jumps_as_simulated(emulator,
     # The full contact model runs to --t-end (the paper's ended at the landing).
     assert s["error"] is None and s["liftoff_time"] is not None
     if not clean:
-        # The host said how late it was; the jump is not compared.
-        assert s["loop"]["lateness"]["max_us"] > 2 * 5e3
+        # The host said how late it was (a step's wake-up or its set-point:
+        # run_clean's test); the jump is not compared.
+        loop = s["loop"]
+        assert max(loop["lateness"]["max_us"], loop["setpoint_lateness"]["max_us"]) > 2 * 5e3, loop
         pytest.skip("no run kept within two steps of its schedule: UML stalled (host too loaded)")
     # The driver's velocity loop is the paper's controller: the robot lifts
     # off where the simulation does, within four communication steps (one
