@@ -683,15 +683,14 @@ impl Tinymovr {
                         // Requests (ours cannot come back; another host's
                         // can) and frames on ids we did not ask are not
                         // replies.
-                        if f.rtr || !ids.contains(&f.id) {
+                        let Some(j) = (0..N).find(|&k| !f.rtr && f.id == ids[k]) else {
                             continue;
-                        }
+                        };
                         self.frames += 1;
                         // Every frame on an id we read is decoded, the
                         // ones we then skip too: a malformed frame is a
                         // fault of the driver (or of a second node on its
                         // id) whatever request it answers.
-                        let j = (0..N).find(|&k| f.id == ids[k]).expect("one of ours");
                         let value = Value::decode(tys[j], f.payload()).map_err(|e| {
                             HilError::MalformedReply {
                                 endpoint: names[j],
