@@ -60,6 +60,11 @@ M = [
  ("steps done, not steps tried", "hil/src/bin/hil_run.rs",
   "        \"steps\": done,", "        \"steps\": s.steps,",
   "hil_run_cli", "the_summary_counts"),
+ # Found in UML on a starved host (stop 16).
+ ("a malformed frame that answers no request", "hil/src/driver.rs",
+  "                        let value = Value::decode(tys[j], f.payload()).map_err(|e| {",
+  "                        let value = Value::decode(tys[j], f.payload()).or_else(|e| if self.rounds.received(f.id, Instant::now()) == Reply::Current { Err(e) } else { Ok(Value::F32(0.0)) }).map_err(|e| {",
+  "host_faults", "answers_no_request"),
  ("lateness bound checked with the arguments", "hil/src/bin/hil_run.rs",
   "        within(\"max-lateness\", m, 1e-4, a.watchdog)", "        within(\"max-lateness\", m, 0.0, 1e9)",
   "hil_run_cli", "bad_settings"),
