@@ -26,10 +26,24 @@ def needed(*names):
             pytest.fail(f"{BIN / n} is missing: run `cargo build --release --workspace --all-targets` first")
 
 
-def test_fmpy_runs_the_jump_through_the_proxy_with_the_driver_in_the_loop(emulator, tmp_path):
-    from fmpy import simulate_fmu
+# What the driver-in-the-loop plant says when UML, not the code, failed:
+# the host starved of CPU (its loop behind the wall clock, or the driver's
+# replies missed 3 times in a row at 20 ms: the FMU's defaults).
+STALLED = ("fell behind the wall clock", "missed in a row")
 
-    needed("wheelbot", "wheelbot-bridge", "libwheelbot_proxy.so", "tinymovr-emu")
+
+class Stalled(Exception):
+    pass
+
+
+def proxy_run(emulator, tmp_path, h):
+    """One run: a fresh emulator (the last one's robot is not at rest), a
+    bridge in HIL mode, the proxy FMU made against it, fmpy steps it.
+    Returns fmpy's result, the wall time, the bridge's stderr and the
+    emulator's report; raises Stalled when the plant stopped for a stall."""
+    from fmpy import simulate_fmu
+    from fmpy.fmi1 import FMICallException
+
     emu = emulator("--tick", "0.001")
     port = free_port()
     bridge = subprocess.Popen(
@@ -39,6 +53,12 @@ def test_fmpy_runs_the_jump_through_the_proxy_with_the_driver_in_the_loop(emulat
          "--listen", f"tcp/127.0.0.1:{port}"],
         stderr=subprocess.PIPE, text=True,
     )
+    said = []
+
+    def logger(_env, _name, _status, _category, message):
+        said.append(message.decode(errors="replace") if isinstance(message, bytes) else str(message))
+
+    failed = None
     try:
         proxy = tmp_path / "Robot.fmu"
         deadline = time.time() + 60
@@ -52,25 +72,55 @@ def test_fmpy_runs_the_jump_through_the_proxy_with_the_driver_in_the_loop(emulat
                 break
             assert time.time() < deadline and bridge.poll() is None, r.stderr
             time.sleep(0.5)
-        h = 0.01  # see below
         t0 = time.monotonic()
-        res = simulate_fmu(str(proxy), start_values={"reference": 1}, output_interval=h, stop_time=6.0,
-                           output=["time", "psi_dot", "measured", "liftoff_time", "landing_time", "x"])
+        try:
+            res = simulate_fmu(str(proxy), start_values={"reference": 1}, output_interval=h, stop_time=6.0,
+                               output=["time", "psi_dot", "measured", "liftoff_time", "landing_time", "x"],
+                               logger=logger)
+        except FMICallException as e:
+            failed = e
         wall = time.monotonic() - t0
     finally:
         bridge.send_signal(signal.SIGINT)
         err = bridge.communicate(timeout=30)[1]
+    report = emu.stop()
+    if failed is not None:
+        why = " | ".join(said[-3:]) + " | bridge: " + err[-1500:]
+        if any(k in why for k in STALLED):
+            raise Stalled(why)
+        raise AssertionError(f"{failed}: {why}")
     assert bridge.returncode == 0, err
+    return res, wall, err, report
+
+
+def test_fmpy_runs_the_jump_through_the_proxy_with_the_driver_in_the_loop(emulator, tmp_path):
+    needed("wheelbot", "wheelbot-bridge", "libwheelbot_proxy.so", "tinymovr-emu")
+    h = 0.02  # see below
+    # A run the plant stopped because UML stalled (it says so, with the
+    # driver sent to IDLE, as it must) is run again, up to three times in
+    # all; any other failure fails at once.
+    for attempt in range(3):
+        try:
+            res, wall, err, report = proxy_run(emulator, tmp_path, h)
+            break
+        except Stalled as e:
+            print(f"the HIL plant stopped for a stall (attempt {attempt + 1}): {e}")
+            if attempt == 2:
+                raise AssertionError(f"every attempt stalled; last: {e}") from None
+    assert "terminated and freed" in err, err
     # The motor outputs were the driver's, for the whole run.
     assert all(res["measured"] == 1)
     # The run ended at a landing (fmi2Discard, terminated) after a jump
     # where the simulation jumps: within four communication steps, as in
     # the 200 Hz HIL test without the proxy (test_vcan.py says why). At
-    # 100 Hz here: inside UML every step also carries a Zenoh round trip
+    # 50 Hz here: inside UML every step also carries a Zenoh round trip
     # through ptrace'd system calls on one slow virtual CPU; at 200 Hz this
     # loop fell to half the wall-clock pace (seen: 11.4 s for 5.5 s) and the
     # driver's motion drifted from the model's clock (lift-off 43 ms early,
-    # 47 ms late, or none).
+    # 47 ms late, or none); at 100 Hz it kept pace on a quiet host (lift-off
+    # 12 ms late) but fell behind by more than the 0.25 s bound on a busy
+    # one (CI; a clean clone here), and every retry did too. At 50 Hz: 32
+    # ms late, with a second UML busy beside it.
     sim = json.loads(subprocess.run(
         [str(BIN / "wheelbot"), "simulate", "--reference", "vertical-jump", "--set", "contact_model=0",
          "--out", str(tmp_path / "sim.csv"), "--summary-json", "-"], check=True, capture_output=True, text=True).stdout)
@@ -80,5 +130,4 @@ def test_fmpy_runs_the_jump_through_the_proxy_with_the_driver_in_the_loop(emulat
     assert res["time"][-1] < 6.0 and landing > liftoff > 0
     assert abs(liftoff - sim["liftoff_time"]) < 4 * h
     # fmi2Terminate went through the proxy and the bridge: the driver idles.
-    assert "state 0" in emu.stop()
-    assert "terminated and freed" in err
+    assert "state 0" in report
