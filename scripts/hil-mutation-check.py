@@ -10,9 +10,13 @@ import sys
 
 os.chdir(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 M = [
+ # (The round's own test of a stale reply is no longer a fix of its own
+ # since stop 16: a re-request replaces the request it repeats and a
+ # round drains what came before it, so a reply read in a round on an id
+ # still unanswered is always that round's; the two entries below re-open
+ # those.)
  ("stale duplicates", "hil/src/driver.rs",
-  "if self.rounds.received(f.id, Instant::now()) != Reply::Current {",
-  "if self.rounds.received(f.id, Instant::now()) != Reply::Current && false {",
+  "        self.drain(&ids, &tys, &names)?;", "",
   "host_faults", "a_late_reply"),
  ("non-finite estimates", "hil/src/driver.rs",
   "        let why = if !x.is_finite() {", "        return Ok(());\n        #[allow(unreachable_code)]\n        let why = if !x.is_finite() {",
@@ -63,8 +67,14 @@ M = [
  # Found in UML on a starved host (stop 16).
  ("a malformed frame that answers no request", "hil/src/driver.rs",
   "                        let value = Value::decode(tys[j], f.payload()).map_err(|e| {",
-  "                        let value = Value::decode(tys[j], f.payload()).or_else(|e| if self.rounds.received(f.id, Instant::now()) == Reply::Current { Err(e) } else { Ok(Value::F32(0.0)) }).map_err(|e| {",
+  "                        let value = Value::decode(tys[j], f.payload()).or_else(|e| if self.rounds.received(f.id) == Reply::Current { Err(e) } else { Ok(Value::F32(0.0)) }).map_err(|e| {",
   "host_faults", "answers_no_request"),
+ ("a re-request replaces the request it repeats", "hil/src/rounds.rs",
+  "        self.waiting.retain(|&(i, _)| i != id);", "",
+  "host_faults", "one_lost_reply"),
+ ("rounds drain what came before their requests", "hil/src/driver.rs",
+  "        self.drain(&ids, &tys, &names)?;", "",
+  "host_faults", "came_between_rounds"),
  ("lateness bound checked with the arguments", "hil/src/bin/hil_run.rs",
   "        within(\"max-lateness\", m, 1e-4, a.watchdog)", "        within(\"max-lateness\", m, 0.0, 1e9)",
   "hil_run_cli", "bad_settings"),

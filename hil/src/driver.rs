@@ -45,6 +45,17 @@ pub const MIN_REPLY_TIMEOUT: Duration = Duration::from_millis(1);
 /// seen within it, whatever the reply timeout.
 const WAIT_SLICE: Duration = Duration::from_millis(5);
 
+/// Frames read at most before a round's requests go out (`drain`).
+const DRAIN_MAX: usize = 256;
+
+fn bus_error(bus_off: bool, description: String) -> HilError {
+    HilError::Bus(if bus_off {
+        format!("bus-off ({description})")
+    } else {
+        description
+    })
+}
+
 /// Settings of a connection.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConnectOptions {
@@ -286,7 +297,6 @@ impl Tinymovr {
         stop: Option<Arc<AtomicUsize>>,
     ) -> Result<Tinymovr, HilError> {
         opts.validate()?;
-        let lost_after = opts.reply_timeout * (opts.max_missed + 1);
         let mut t = Tinymovr {
             bus,
             opts,
@@ -294,7 +304,7 @@ impl Tinymovr {
             missed: 0,
             closed: false,
             log,
-            rounds: Rounds::new(lost_after),
+            rounds: Rounds::new(),
             limits: Limits::default(),
             warnings_at_connect: DriverFlags::default(),
             last_send: None,
@@ -412,7 +422,7 @@ impl Tinymovr {
     pub fn stats(&self) -> DriverStats {
         DriverStats {
             frames: self.frames,
-            stale_replies: self.rounds.stale,
+            stale_replies: self.rounds.dropped(),
             clamped: self.clamped,
         }
     }
@@ -647,14 +657,14 @@ impl Tinymovr {
             return Err(HilError::Closed);
         }
         self.rounds.next_round();
+        self.drain(&ids, &tys, &names)?;
         let mut got: [Option<Value>; N] = [None; N];
         loop {
             for k in 0..N {
                 if got[k].is_none() {
                     self.send(&Frame::remote(ids[k], 0))?;
-                    let now = Instant::now();
-                    self.unanswered_since.get_or_insert(now);
-                    self.rounds.sent(ids[k], now);
+                    self.unanswered_since.get_or_insert(Instant::now());
+                    self.rounds.sent(ids[k]);
                 }
             }
             // Not beyond a watchdog timeout of unanswered requests (they
@@ -697,7 +707,7 @@ impl Tinymovr {
                                 detail: e,
                             }
                         })?;
-                        if self.rounds.received(f.id, Instant::now()) != Reply::Current {
+                        if self.rounds.received(f.id) != Reply::Current {
                             continue;
                         }
                         let Some(k) = (0..N).find(|&k| got[k].is_none() && f.id == ids[k]) else {
@@ -712,13 +722,7 @@ impl Tinymovr {
                     Some(BusEvent::Error {
                         bus_off,
                         description,
-                    }) => {
-                        return Err(HilError::Bus(if bus_off {
-                            format!("bus-off ({description})")
-                        } else {
-                            description
-                        }))
-                    }
+                    }) => return Err(bus_error(bus_off, description)),
                     None => {}
                 }
             }
@@ -738,6 +742,46 @@ impl Tinymovr {
                 }
             }
         }
+    }
+
+    /// Before a round's requests go out: the frames that arrived since the
+    /// last round (a late or extra answer, another host's traffic) are
+    /// read now, so that none is taken for the answer to a request sent
+    /// after it came. A frame on one of `ids` is still checked for its
+    /// form and counted; bus errors end the run as in a round. At most
+    /// [`DRAIN_MAX`] frames (a flood must not hold the loop).
+    fn drain<const N: usize>(
+        &mut self,
+        ids: &[u32; N],
+        tys: &[Ty; N],
+        names: &[&'static str; N],
+    ) -> Result<(), HilError> {
+        for _ in 0..DRAIN_MAX {
+            let event = self
+                .bus
+                .recv(Duration::ZERO)
+                .map_err(|e| HilError::Bus(format!("read failed: {e}")))?;
+            match event {
+                Some(BusEvent::Frame(f)) => {
+                    self.log_frame(&f);
+                    let Some(j) = (0..N).find(|&k| !f.rtr && f.id == ids[k]) else {
+                        continue;
+                    };
+                    self.frames += 1;
+                    Value::decode(tys[j], f.payload()).map_err(|e| HilError::MalformedReply {
+                        endpoint: names[j],
+                        detail: e,
+                    })?;
+                    let _ = self.rounds.received(f.id);
+                }
+                Some(BusEvent::Error {
+                    bus_off,
+                    description,
+                }) => return Err(bus_error(bus_off, description)),
+                None => return Ok(()),
+            }
+        }
+        Ok(())
     }
 
     fn read_many<const N: usize>(&mut self, eps: [Ep; N]) -> Result<[Value; N], HilError> {

@@ -1,56 +1,56 @@
 //! Matching replies to requests.
 //!
 //! A Tinymovr answers a read (an RTR frame) with a data frame on the same
-//! id and nothing else: no sequence number. A reply that comes late, after
-//! the host has asked again, is followed by the answer to the second
-//! request; taken as the answer to the next round's read, it would make
-//! every later measurement one round old. So every request is remembered,
-//! with the round it belongs to, and replies are paired with them in
-//! order (the driver answers the requests on one id in the order they
-//! came): a reply whose request belongs to an earlier round is stale and
-//! dropped. A request unanswered for longer than any round waits is taken
-//! as lost, so that a lost frame cannot shift the pairing for good.
-
-use std::collections::VecDeque;
-use std::time::{Duration, Instant};
-
-#[derive(Debug, Clone, Copy)]
-struct Request {
-    id: u32,
-    round: u64,
-    sent: Instant,
-}
+//! id and nothing else: no sequence number. So which request a reply
+//! answers is a bet, and the bet must recover from every way a frame goes
+//! astray:
+//!
+//! - A late reply (the driver stalled longer than the reply timeout, and
+//!   the host asked again) is followed by the answer to the second
+//!   request. Taken as the answer to the next round's read, it would make
+//!   every later measurement one round old.
+//! - A lost reply or a lost request leaves a request that is never
+//!   answered. Paired in order, every later reply would answer the request
+//!   before it: one lost frame shifted the pairing for good (each round
+//!   then dropped its own answer as stale and waited a whole reply timeout
+//!   to ask again; found by the red team of stop 16).
+//!
+//! The rule: one request per id is waiting at a time. Asking again
+//! replaces the request it repeats (its answer, if it still comes, is the
+//! first after the re-request, and the driver answers in order), so the
+//! first reply after the latest request on an id is its answer, and any
+//! further reply on that id is dropped, with no request to answer. Before
+//! a round sends its requests, the host drains what has arrived since the
+//! last round ([`crate::driver`]): a frame that came before a request was
+//! sent cannot be its answer, even if the host reads it only after.
 
 /// What a received reply is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reply {
     /// The answer to a request of this round.
     Current,
-    /// The answer to a request of an earlier round.
+    /// The answer to a request of an earlier round, still waiting (a
+    /// round that ended before all its replies came).
     Stale,
-    /// No request of ours is waiting on that id (another host's read, or
-    /// a reply to a request taken as lost).
+    /// No request of ours is waiting on that id (the second answer after
+    /// a re-request, a copy, another host's read).
     Unsolicited,
 }
 
-#[derive(Debug)]
+#[derive(Debug, Default)]
 pub struct Rounds {
     round: u64,
-    waiting: VecDeque<Request>,
-    /// After this long a request is taken as lost.
-    lost_after: Duration,
+    /// (id, round) of the request waiting on each id: one per id.
+    waiting: Vec<(u32, u64)>,
     pub stale: u64,
     pub unsolicited: u64,
 }
 
 impl Rounds {
-    pub fn new(lost_after: Duration) -> Rounds {
+    pub fn new() -> Rounds {
         Rounds {
-            round: 0,
-            waiting: VecDeque::with_capacity(64),
-            lost_after,
-            stale: 0,
-            unsolicited: 0,
+            waiting: Vec::with_capacity(16),
+            ..Rounds::default()
         }
     }
 
@@ -59,31 +59,30 @@ impl Rounds {
         self.round += 1;
     }
 
-    /// A read of `id` was sent at `now`.
-    pub fn sent(&mut self, id: u32, now: Instant) {
-        self.waiting.push_back(Request {
-            id,
-            round: self.round,
-            sent: now,
-        });
+    /// A read of `id` was sent: it replaces any request waiting on `id`.
+    pub fn sent(&mut self, id: u32) {
+        self.waiting.retain(|&(i, _)| i != id);
+        self.waiting.push((id, self.round));
     }
 
-    /// A data frame on `id` arrived at `now`.
-    pub fn received(&mut self, id: u32, now: Instant) -> Reply {
-        let lost_after = self.lost_after;
-        self.waiting
-            .retain(|r| now.saturating_duration_since(r.sent) <= lost_after);
-        let Some(k) = self.waiting.iter().position(|r| r.id == id) else {
+    /// A data frame on `id` arrived.
+    pub fn received(&mut self, id: u32) -> Reply {
+        let Some(k) = self.waiting.iter().position(|&(i, _)| i == id) else {
             self.unsolicited += 1;
             return Reply::Unsolicited;
         };
-        let r = self.waiting.remove(k).expect("found");
-        if r.round == self.round {
+        let (_, round) = self.waiting.swap_remove(k);
+        if round == self.round {
             Reply::Current
         } else {
             self.stale += 1;
             Reply::Stale
         }
+    }
+
+    /// Replies dropped: stale or answering no request.
+    pub fn dropped(&self) -> u64 {
+        self.stale + self.unsolicited
     }
 }
 
@@ -92,39 +91,57 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_duplicate_of_a_re_request_is_stale_in_the_next_round() {
-        let t0 = Instant::now();
-        let ms = |n| t0 + Duration::from_millis(n);
-        let mut r = Rounds::new(Duration::from_millis(80));
+    fn the_second_answer_after_a_re_request_is_dropped() {
+        let mut r = Rounds::new();
         r.next_round();
-        r.sent(7, ms(0));
+        r.sent(7);
         // No reply within the timeout: asked again.
-        r.sent(7, ms(20));
-        // The late answer to the first request: current (same round).
-        assert_eq!(r.received(7, ms(25)), Reply::Current);
+        r.sent(7);
+        // The first answer after the re-request counts (the late answer
+        // to the first request, or the answer to the second).
+        assert_eq!(r.received(7), Reply::Current);
+        // The other one, in this round or the next, answers nothing.
+        assert_eq!(r.received(7), Reply::Unsolicited);
         r.next_round();
-        r.sent(7, ms(26));
-        // The answer to the re-request arrives now: it is last round's.
-        assert_eq!(r.received(7, ms(27)), Reply::Stale);
-        assert_eq!(r.received(7, ms(28)), Reply::Current);
-        assert_eq!(r.received(7, ms(29)), Reply::Unsolicited);
-        assert_eq!((r.stale, r.unsolicited), (1, 1));
+        r.sent(7);
+        assert_eq!(r.received(7), Reply::Current);
+        assert_eq!((r.stale, r.unsolicited), (0, 1));
     }
 
     #[test]
-    fn a_lost_request_does_not_shift_the_pairing_for_good() {
-        let t0 = Instant::now();
-        let ms = |n| t0 + Duration::from_millis(n);
-        let mut r = Rounds::new(Duration::from_millis(80));
+    fn a_lost_reply_does_not_shift_the_pairing() {
+        let mut r = Rounds::new();
         r.next_round();
-        r.sent(7, ms(0)); // never answered
-        r.sent(7, ms(20));
-        // Within the horizon the reply pairs with the first request, of
-        // the same round: still current.
-        assert_eq!(r.received(7, ms(21)), Reply::Current);
+        r.sent(7); // its reply is lost
+        r.sent(7); // asked again
+        assert_eq!(r.received(7), Reply::Current);
+        // Every later round: its own answer, at once.
+        for _ in 0..10 {
+            r.next_round();
+            r.sent(7);
+            assert_eq!(r.received(7), Reply::Current);
+        }
+        assert_eq!(r.dropped(), 0);
+    }
+
+    #[test]
+    fn ids_are_paired_independently() {
+        let mut r = Rounds::new();
         r.next_round();
-        r.sent(7, ms(200));
-        // The lost request of the first round has expired by now.
-        assert_eq!(r.received(7, ms(201)), Reply::Current);
+        r.sent(1);
+        r.sent(2);
+        assert_eq!(r.received(2), Reply::Current);
+        assert_eq!(r.received(1), Reply::Current);
+        assert_eq!(r.received(1), Reply::Unsolicited);
+    }
+
+    #[test]
+    fn a_request_left_waiting_by_an_earlier_round_is_stale() {
+        let mut r = Rounds::new();
+        r.next_round();
+        r.sent(3);
+        r.next_round();
+        assert_eq!(r.received(3), Reply::Stale);
+        assert_eq!(r.received(3), Reply::Unsolicited);
     }
 }

@@ -221,6 +221,145 @@ fn a_short_frame_that_answers_no_request_is_a_fault_too() {
     assert_eq!(e.state, STATE_IDLE, "{err}; {}", e.report());
 }
 
+/// The device's end of the wire: its `nth` reply on `id` is lost.
+struct LoseOne<B: Bus> {
+    inner: B,
+    id: u32,
+    nth: u64,
+    seen: u64,
+}
+
+impl<B: Bus> Bus for LoseOne<B> {
+    fn send(&mut self, f: &Frame) -> std::io::Result<()> {
+        if f.id == self.id && !f.rtr {
+            self.seen += 1;
+            if self.seen == self.nth {
+                return Ok(());
+            }
+        }
+        self.inner.send(f)
+    }
+    fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<BusEvent>> {
+        self.inner.recv(timeout)
+    }
+}
+
+#[test]
+fn one_lost_reply_costs_one_re_request_not_every_round() {
+    // The red team's (stop 16): with replies paired in order, one lost
+    // reply left a request that was never answered, every later reply
+    // paired with the request before its own, was dropped as stale, and
+    // every round waited a whole reply timeout to ask again, until the
+    // loop fell behind (and the message blamed the timing).
+    let _one = serial();
+    let fw = &FIRMWARES[0];
+    let vel_id = frame_id(1, fw.hash8(), fw.id(Ep::VelEstimate));
+    let sent = Arc::new(AtomicU64::new(0));
+    let (bus, emu) = emulator_with(fw, Faults::default(), move |b| {
+        Box::new(LoseOne {
+            inner: b,
+            id: vel_id,
+            nth: 100,
+            seen: 0,
+        })
+    });
+    let bus = CountingRequests {
+        inner: bus,
+        id: vel_id,
+        sent: sent.clone(),
+    };
+    let driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
+    let mut hil = HilPlant::with_options(driver, vertical_jump(), lenient()).unwrap();
+    let before = sent.load(Ordering::SeqCst);
+    let mut steps = 0u64;
+    while hil.time() < 0.6 {
+        if let Err(e) = hil.advance(1e-3) {
+            panic!("after {steps} steps: {e}");
+        }
+        steps += 1;
+    }
+    let asked = sent.load(Ordering::SeqCst) - before;
+    let dropped = hil.driver().stats().stale_replies;
+    drop(hil);
+    let e = emu.finish();
+    assert_eq!(e.state, STATE_IDLE);
+    // One read per step, and one more for the lost reply.
+    assert!(
+        asked <= steps + 2,
+        "{asked} velocity reads in {steps} steps ({dropped} replies dropped)"
+    );
+    assert!(dropped <= 1, "{dropped} replies dropped");
+}
+
+/// The device's end of the wire: `delay` after its `nth` reply on `id`,
+/// a frame on `id` with `payload` that answers no request (another node,
+/// or a duplicate that the bus delivers late).
+struct ExtraLater<B: Bus> {
+    inner: B,
+    id: u32,
+    nth: u64,
+    seen: u64,
+    delay: Duration,
+    payload: Vec<u8>,
+    due: Option<std::time::Instant>,
+}
+
+impl<B: Bus> Bus for ExtraLater<B> {
+    fn send(&mut self, f: &Frame) -> std::io::Result<()> {
+        if f.id == self.id && !f.rtr {
+            self.seen += 1;
+            if self.seen == self.nth {
+                self.due = Some(std::time::Instant::now() + self.delay);
+            }
+        }
+        self.inner.send(f)
+    }
+    fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<BusEvent>> {
+        if self.due.is_some_and(|t| std::time::Instant::now() >= t) {
+            self.due = None;
+            self.inner.send(&Frame::data(self.id, &self.payload))?;
+        }
+        self.inner.recv(timeout)
+    }
+}
+
+#[test]
+fn a_frame_that_came_between_rounds_is_not_the_next_answer() {
+    // The red team's (stop 16): a NaN velocity frame arriving 5 ms after a
+    // round's reply, with no request waiting, stayed in the socket and
+    // was taken as the answer to the next round's request (read only
+    // after it went out): "the driver's velocity_estimate reads NaN", for
+    // a value the driver never sent. Rounds now first drain what came.
+    let _one = serial();
+    let fw = &FIRMWARES[0];
+    let vel_id = frame_id(1, fw.hash8(), fw.id(Ep::VelEstimate));
+    let (bus, emu) = emulator_with(fw, Faults::default(), move |b| {
+        Box::new(ExtraLater {
+            inner: b,
+            id: vel_id,
+            nth: 20,
+            seen: 0,
+            delay: Duration::from_millis(5),
+            payload: f32::NAN.to_le_bytes().to_vec(),
+            due: None,
+        })
+    });
+    let driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
+    let mut hil = HilPlant::with_options(driver, vertical_jump(), lenient()).unwrap();
+    // 50 Hz: 20 ms between rounds, the frame lands in the gap.
+    while hil.time() < 1.0 {
+        if let Err(e) = hil.advance(0.02) {
+            panic!("at t = {:.3}: {e}", hil.time());
+        }
+        assert!(hil.outputs().psi_dot.is_finite());
+    }
+    let dropped = hil.driver().stats().stale_replies;
+    drop(hil);
+    let e = emu.finish();
+    assert_eq!(e.state, STATE_IDLE);
+    assert_eq!(dropped, 1, "the extra frame was dropped");
+}
+
 #[test]
 fn every_setting_that_the_driver_ignores_is_refused_at_connect() {
     let _one = serial();
