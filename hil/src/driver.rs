@@ -786,7 +786,21 @@ impl Tinymovr {
 
     fn read_many<const N: usize>(&mut self, eps: [Ep; N]) -> Result<[Value; N], HilError> {
         let ids = eps.map(|e| self.id(e));
-        self.read_ids(ids, eps.map(|e| def(e).ty), eps.map(|e| def(e).name))
+        let values = self.read_ids(ids, eps.map(|e| def(e).ty), eps.map(|e| def(e).name))?;
+        for (ep, v) in eps.iter().zip(&values) {
+            // A state the firmware does not have is no state change (it
+            // read as "left closed loop (state 7)").
+            if *ep == Ep::State && v.as_f64() > f64::from(STATE_CL_CONTROL) {
+                return Err(HilError::MalformedReply {
+                    endpoint: def(*ep).name,
+                    detail: format!(
+                        "state {} is none of IDLE 0, CALIBRATE 1, CL_CONTROL 2",
+                        v.as_f64()
+                    ),
+                });
+            }
+        }
+        Ok(values)
     }
 
     /// Reads the estimates, and that the driver is still in closed loop

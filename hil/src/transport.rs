@@ -31,6 +31,46 @@ impl<B: Bus + ?Sized> Bus for Box<B> {
     }
 }
 
+/// The names of the error class bits of a SocketCAN error frame
+/// (linux/can/error.h), for the message that ends a run.
+pub fn error_class_names(class: u32) -> String {
+    const NAMES: [(u32, &str); 9] = [
+        (0x001, "TX timeout"),
+        (0x002, "lost arbitration"),
+        (0x004, "controller problem"),
+        (0x008, "protocol violation"),
+        (0x010, "transceiver status"),
+        (0x020, "no ACK on transmission"),
+        (0x040, "bus-off"),
+        (0x080, "bus error"),
+        (0x100, "controller restarted"),
+    ];
+    let names: Vec<&str> = NAMES
+        .iter()
+        .filter(|(bit, _)| class & bit != 0)
+        .map(|&(_, n)| n)
+        .collect();
+    if names.is_empty() {
+        "no class bit set".into()
+    } else {
+        names.join(", ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn error_classes_are_named() {
+        assert_eq!(super::error_class_names(0x20), "no ACK on transmission");
+        assert_eq!(
+            super::error_class_names(0x88),
+            "protocol violation, bus error"
+        );
+        assert_eq!(super::error_class_names(0x40), "bus-off");
+        assert_eq!(super::error_class_names(0), "no class bit set");
+    }
+}
+
 pub mod socket {
     use super::*;
     use socketcan::{
@@ -91,7 +131,10 @@ pub mod socket {
                     // CAN_ERR_BUSOFF = 0x40 in the error class bits.
                     Ok(Some(BusEvent::Error {
                         bus_off: raw & 0x40 != 0,
-                        description: format!("error frame, class 0x{raw:08X}"),
+                        description: format!(
+                            "error frame, class 0x{raw:08X} ({})",
+                            super::error_class_names(raw)
+                        ),
                     }))
                 }
                 // A signal (SIGINT to stop the run) cuts the wait short:

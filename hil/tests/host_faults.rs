@@ -360,6 +360,60 @@ fn a_frame_that_came_between_rounds_is_not_the_next_answer() {
     assert_eq!(dropped, 1, "the extra frame was dropped");
 }
 
+/// The device's end of the wire: its `nth` reply on `id` carries
+/// `payload` instead.
+struct Rewrite<B: Bus> {
+    inner: B,
+    id: u32,
+    nth: u64,
+    seen: u64,
+    payload: Vec<u8>,
+}
+
+impl<B: Bus> Bus for Rewrite<B> {
+    fn send(&mut self, f: &Frame) -> std::io::Result<()> {
+        if f.id == self.id && !f.rtr {
+            self.seen += 1;
+            if self.seen == self.nth {
+                return self.inner.send(&Frame::data(f.id, &self.payload));
+            }
+        }
+        self.inner.send(f)
+    }
+    fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<BusEvent>> {
+        self.inner.recv(timeout)
+    }
+}
+
+#[test]
+fn a_state_the_firmware_does_not_have_is_a_malformed_reply() {
+    // The red team's (stop 16): state 7 read as "the driver left closed
+    // loop (state 7) ... another host, a reset or a power loss".
+    let _one = serial();
+    let fw = &FIRMWARES[0];
+    let state_id = frame_id(1, fw.hash8(), fw.id(Ep::State));
+    let (bus, emu) = emulator_with(fw, Faults::default(), move |b| {
+        Box::new(Rewrite {
+            inner: b,
+            id: state_id,
+            nth: 60,
+            seen: 0,
+            payload: vec![7],
+        })
+    });
+    let driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
+    let mut hil = HilPlant::with_options(driver, vertical_jump(), lenient()).unwrap();
+    let err = run_until_error(&mut hil, 1.0).expect("state 7 ends the run");
+    assert!(
+        err.contains("malformed reply to `controller.state`")
+            && err.contains("state 7 is none of IDLE 0, CALIBRATE 1, CL_CONTROL 2")
+            && err.contains("the driver was sent to IDLE"),
+        "{err}"
+    );
+    drop(hil);
+    assert_eq!(emu.finish().state, STATE_IDLE);
+}
+
 #[test]
 fn every_setting_that_the_driver_ignores_is_refused_at_connect() {
     let _one = serial();

@@ -68,7 +68,13 @@ impl Value {
             ));
         }
         Ok(match ty {
-            Ty::Bool => Value::Bool(b[0] != 0),
+            // The firmware sends a bool as 0 or 1; anything else is no
+            // bool (it read as true: `motor.calibrated` = 2 was taken).
+            Ty::Bool => match b[0] {
+                0 => Value::Bool(false),
+                1 => Value::Bool(true),
+                x => return Err(format!("a Bool is 0 or 1, got {x}")),
+            },
             Ty::U8 => Value::U8(b[0]),
             Ty::U32 => Value::U32(u32::from_le_bytes(b.try_into().expect("4"))),
             Ty::F32 => Value::F32(f32::from_le_bytes(b.try_into().expect("4"))),
@@ -96,6 +102,15 @@ mod tests {
         assert_eq!(e, "a U8 takes 1 byte, got 0");
         let e = Value::decode(Ty::F32, &[1, 2, 3]).unwrap_err();
         assert_eq!(e, "a F32 takes 4 bytes, got 3");
+    }
+
+    #[test]
+    fn a_bool_is_0_or_1() {
+        assert_eq!(Value::decode(Ty::Bool, &[0]).unwrap(), Value::Bool(false));
+        assert_eq!(Value::decode(Ty::Bool, &[1]).unwrap(), Value::Bool(true));
+        // The red team's (stop 16): 2 read as true.
+        let e = Value::decode(Ty::Bool, &[2]).unwrap_err();
+        assert_eq!(e, "a Bool is 0 or 1, got 2");
     }
 
     #[test]
