@@ -243,6 +243,8 @@ pub struct Tinymovr {
     closed: bool,
     log: Option<CanLog>,
     rounds: Rounds,
+    /// Reads sent so far (re-requests too).
+    requests: u64,
     limits: Limits,
     /// Warnings read at connect.
     pub warnings_at_connect: DriverFlags,
@@ -305,6 +307,7 @@ impl Tinymovr {
             closed: false,
             log,
             rounds: Rounds::new(),
+            requests: 0,
             limits: Limits::default(),
             warnings_at_connect: DriverFlags::default(),
             last_send: None,
@@ -317,11 +320,15 @@ impl Tinymovr {
             log_error: None,
         };
         // The hash first, with the wildcard hash field.
-        let hash = match t.read_ids([frame_id(t.opts.node, 0, 0)], [Ty::U32], ["protocol_hash"]) {
+        let hash_id = frame_id(t.opts.node, 0, 0);
+        let hash = match t.read_ids([hash_id], [Ty::U32], ["protocol_hash"]) {
             Ok([Value::U32(h)]) => h,
             Ok(_) => unreachable!("decoded as U32"),
             Err(e) => return Err(t.stop(e)),
         };
+        if let Err(e) = t.no_second_answer(hash_id) {
+            return Err(t.stop(e));
+        }
         match firmware(hash) {
             Some(fw) => t.fw = Some(fw),
             None => return Err(t.stop(HilError::UnknownFirmware(hash))),
@@ -329,6 +336,55 @@ impl Tinymovr {
         match t.bring_up() {
             Ok(()) => Ok(t),
             Err(e) => Err(t.stop(e)),
+        }
+    }
+
+    /// Two devices on one node id answer every read twice (and each one's
+    /// replies on a setting's id read as writes to the other, so IDLE
+    /// does not hold). Seen at connect as a second answer to the hash
+    /// read within a reply timeout, beyond the host's own re-requests and
+    /// other hosts' reads of it on the bus. (A second device answers
+    /// within a frame time or two of the first: the window is the reply
+    /// timeout, at most 20 ms.)
+    fn no_second_answer(&mut self, id: u32) -> Result<(), HilError> {
+        let mut allowed = self.requests.saturating_sub(1);
+        let window = self.opts.reply_timeout.min(Duration::from_millis(20));
+        let deadline = Instant::now() + window;
+        loop {
+            if let Some(sig) = self.stop.as_ref().map(|s| s.load(Ordering::Relaxed)) {
+                if sig != 0 {
+                    return Err(HilError::Interrupted(signal_name(sig)));
+                }
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok(());
+            }
+            let event = self
+                .bus
+                .recv(left.min(WAIT_SLICE))
+                .map_err(|e| HilError::Bus(format!("read failed: {e}")))?;
+            match event {
+                Some(BusEvent::Frame(f)) if f.id == id => {
+                    self.log_frame(&f);
+                    if f.rtr {
+                        allowed += 1; // another host's read: its answer will come
+                    } else if allowed > 0 {
+                        allowed -= 1;
+                        let _ = self.rounds.received(id);
+                    } else {
+                        return Err(HilError::TwoDevices {
+                            node: self.opts.node,
+                        });
+                    }
+                }
+                Some(BusEvent::Frame(f)) => self.log_frame(&f),
+                Some(BusEvent::Error {
+                    bus_off,
+                    description,
+                }) => return Err(bus_error(bus_off, description)),
+                None => {}
+            }
         }
     }
 
@@ -663,6 +719,7 @@ impl Tinymovr {
             for k in 0..N {
                 if got[k].is_none() {
                     self.send(&Frame::remote(ids[k], 0))?;
+                    self.requests += 1;
                     self.unanswered_since.get_or_insert(Instant::now());
                     self.rounds.sent(ids[k]);
                 }

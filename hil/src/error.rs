@@ -130,6 +130,10 @@ impl fmt::Display for IdleOutcome {
 #[derive(Debug, Clone, PartialEq)]
 pub enum HilError {
     UnknownFirmware(u32),
+    /// A second device answers on the node id.
+    TwoDevices {
+        node: u8,
+    },
     NoReply {
         endpoint: &'static str,
         missed: u32,
@@ -227,6 +231,10 @@ impl fmt::Display for HilError {
                 f,
                 "the driver reports protocol hash {h} (0x{h:08x}), which no supported firmware has (supported: {})",
                 FIRMWARES.iter().map(|f| format!("{} 0x{:08x}", f.name, f.hash)).collect::<Vec<_>>().join(", ")
+            ),
+            HilError::TwoDevices { node } => write!(
+                f,
+                "two devices answer on node {node}: the protocol hash read got a second reply (give each Tinymovr its own node id, `can_id` in Tinymovr Studio)"
             ),
             HilError::NoReply { endpoint, missed } => {
                 write!(f, "no reply to `{endpoint}` ({missed} missed in a row)")

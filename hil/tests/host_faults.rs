@@ -10,6 +10,7 @@ use common::{
     emulator, emulator_with, fault_row, lenient, paper_options, serial, vertical_jump,
     CountingRequests, Numbering,
 };
+use std::collections::VecDeque;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -499,6 +500,122 @@ fn a_driver_that_does_not_answer_the_hash_read_gets_nothing_else() {
         "{received:?}"
     );
     fault_row("no reply to the hash read", &err.to_string(), None);
+}
+
+/// The device's end of the wire: every reply on `id` goes out twice (a
+/// second device on the same node id answers too).
+struct Twice<B: Bus> {
+    inner: B,
+    id: u32,
+}
+
+impl<B: Bus> Bus for Twice<B> {
+    fn send(&mut self, f: &Frame) -> std::io::Result<()> {
+        if f.id == self.id && !f.rtr {
+            self.inner.send(f)?;
+        }
+        self.inner.send(f)
+    }
+    fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<BusEvent>> {
+        self.inner.recv(timeout)
+    }
+}
+
+#[test]
+fn two_devices_on_one_node_id_are_refused_before_anything_is_sent() {
+    // The red team's (stop 16): two emulators on node 1; the run failed
+    // later with "left closed loop ... another host, a reset or a power
+    // loss", and one driver was back in closed loop after the host's IDLE
+    // (each one's state replies read as writes to the other).
+    let _one = serial();
+    let fw = &FIRMWARES[0];
+    let (bus, emu) = emulator_with(fw, Faults::default(), |b| {
+        Box::new(Twice {
+            inner: b,
+            id: 0x0020_0000,
+        })
+    });
+    let err = Tinymovr::connect(Box::new(bus), paper_options(), None)
+        .err()
+        .expect("refused");
+    assert!(
+        matches!(err.cause(), HilError::TwoDevices { node: 1 }),
+        "{err}"
+    );
+    assert!(
+        err.to_string().contains("two devices answer on node 1"),
+        "{err}"
+    );
+    assert_eq!(err.idle(), Some(&IdleOutcome::NotSent));
+    let received = emu.received.lock().unwrap().clone();
+    emu.finish();
+    assert!(
+        received.iter().all(|f| f.rtr && f.id == 0x0020_0000),
+        "nothing but the hash read: {received:?}"
+    );
+    fault_row("two devices on one node id", &err.to_string(), None);
+}
+
+#[test]
+fn a_late_hash_reply_after_a_re_request_is_not_a_second_device() {
+    // The check must not refuse one slow driver: its late answer and the
+    // answer to the re-request are two replies to two requests.
+    let _one = serial();
+    let fw = &FIRMWARES[0];
+    let sent = Arc::new(AtomicU64::new(0));
+    let (bus, emu) = emulator_with(fw, Faults::default(), |b| {
+        Box::new(LateFirst {
+            inner: b,
+            id: 0x0020_0000,
+            delay: Duration::from_millis(30),
+            held: VecDeque::new(),
+            done: false,
+        })
+    });
+    let bus = CountingRequests {
+        inner: bus,
+        id: 0x0020_0000,
+        sent: sent.clone(),
+    };
+    let r = Tinymovr::connect(Box::new(bus), paper_options(), None);
+    assert!(sent.load(Ordering::SeqCst) >= 2, "the host asked again");
+    drop(r.expect("one driver, late once"));
+    emu.finish();
+}
+
+/// The device's end of the wire: its first reply on `id` goes out
+/// `delay` late, and the later ones on `id` after it (in order).
+struct LateFirst<B: Bus> {
+    inner: B,
+    id: u32,
+    delay: Duration,
+    held: VecDeque<(std::time::Instant, Frame)>,
+    done: bool,
+}
+
+impl<B: Bus> Bus for LateFirst<B> {
+    fn send(&mut self, f: &Frame) -> std::io::Result<()> {
+        if f.id == self.id && !f.rtr && (!self.done || !self.held.is_empty()) {
+            let now = std::time::Instant::now();
+            let due = if self.done { now } else { now + self.delay };
+            self.done = true;
+            let due = self.held.back().map_or(due, |&(t, _)| due.max(t));
+            self.held.push_back((due, *f));
+            return Ok(());
+        }
+        self.inner.send(f)
+    }
+    fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<BusEvent>> {
+        while self
+            .held
+            .front()
+            .is_some_and(|&(t, _)| std::time::Instant::now() >= t)
+        {
+            let (_, f) = self.held.pop_front().expect("front");
+            self.inner.send(&f)?;
+        }
+        self.inner.recv(timeout)
+    }
 }
 
 #[test]
