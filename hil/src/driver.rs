@@ -48,6 +48,11 @@ const WAIT_SLICE: Duration = Duration::from_millis(5);
 /// Frames read at most before a round's requests go out (`drain`).
 const DRAIN_MAX: usize = 256;
 
+/// Rounds in a row with more answers than requests that mean two
+/// devices answer on the node id (one is a copy, or a duplicate the bus
+/// delivered; three in a row is not chance).
+const EXTRA_ROUNDS: u32 = 3;
+
 fn bus_error(bus_off: bool, description: String) -> HilError {
     HilError::Bus(if bus_off {
         format!("bus-off ({description})")
@@ -245,6 +250,8 @@ pub struct Tinymovr {
     rounds: Rounds,
     /// Reads sent so far (re-requests too).
     requests: u64,
+    /// Rounds in a row that got more answers than requests.
+    rounds_with_extra: u32,
     limits: Limits,
     /// Warnings read at connect.
     pub warnings_at_connect: DriverFlags,
@@ -308,6 +315,7 @@ impl Tinymovr {
             log,
             rounds: Rounds::new(),
             requests: 0,
+            rounds_with_extra: 0,
             limits: Limits::default(),
             warnings_at_connect: DriverFlags::default(),
             last_send: None,
@@ -712,8 +720,18 @@ impl Tinymovr {
         if self.closed {
             return Err(HilError::Closed);
         }
-        self.rounds.next_round();
+        // The drain first: what it reads belongs to the last round's tally.
         self.drain(&ids, &tys, &names)?;
+        if self.rounds.next_round() {
+            self.rounds_with_extra += 1;
+            if self.rounds_with_extra >= EXTRA_ROUNDS {
+                return Err(HilError::TwoDevices {
+                    node: self.opts.node,
+                });
+            }
+        } else {
+            self.rounds_with_extra = 0;
+        }
         let mut got: [Option<Value>; N] = [None; N];
         loop {
             for k in 0..N {
@@ -750,6 +768,9 @@ impl Tinymovr {
                         // Requests (ours cannot come back; another host's
                         // can) and frames on ids we did not ask are not
                         // replies.
+                        if f.rtr && ids.contains(&f.id) {
+                            self.rounds.foreign_request();
+                        }
                         let Some(j) = (0..N).find(|&k| !f.rtr && f.id == ids[k]) else {
                             continue;
                         };
@@ -821,6 +842,9 @@ impl Tinymovr {
             match event {
                 Some(BusEvent::Frame(f)) => {
                     self.log_frame(&f);
+                    if f.rtr && ids.contains(&f.id) {
+                        self.rounds.foreign_request();
+                    }
                     let Some(j) = (0..N).find(|&k| !f.rtr && f.id == ids[k]) else {
                         continue;
                     };

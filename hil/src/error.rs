@@ -234,7 +234,7 @@ impl fmt::Display for HilError {
             ),
             HilError::TwoDevices { node } => write!(
                 f,
-                "two devices answer on node {node}: the protocol hash read got a second reply (give each Tinymovr its own node id, `can_id` in Tinymovr Studio)"
+                "two devices answer on node {node}: reads are answered twice (give each Tinymovr its own node id, `can_id` in Tinymovr Studio; with two on one id, IDLE may not hold: each one's replies on `controller.state` read as writes to the other)"
             ),
             HilError::NoReply { endpoint, missed } => {
                 write!(f, "no reply to `{endpoint}` ({missed} missed in a row)")

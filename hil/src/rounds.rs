@@ -44,6 +44,16 @@ pub struct Rounds {
     waiting: Vec<(u32, u64)>,
     pub stale: u64,
     pub unsolicited: u64,
+    /// Requests of the round on its ids (ours, and other hosts' seen on
+    /// the bus), and the data frames on them, the ones read in the next
+    /// round's drain included: more answers than requests, round after
+    /// round, is two devices answering on one id.
+    requests: u64,
+    answers: u64,
+    /// Re-requests in this round and the last: a late duplicate of one
+    /// may land a round later, and is no extra answer.
+    re_requests: u64,
+    re_requested_last: bool,
 }
 
 impl Rounds {
@@ -54,19 +64,37 @@ impl Rounds {
         }
     }
 
-    /// Starts a round of reads.
-    pub fn next_round(&mut self) {
+    /// Starts a round of reads; says whether the last one got more
+    /// answers than it had requests.
+    pub fn next_round(&mut self) -> bool {
+        let extra =
+            self.answers > self.requests && self.re_requests == 0 && !self.re_requested_last;
+        self.re_requested_last = self.re_requests > 0;
         self.round += 1;
+        self.requests = 0;
+        self.answers = 0;
+        self.re_requests = 0;
+        extra
     }
 
     /// A read of `id` was sent: it replaces any request waiting on `id`.
     pub fn sent(&mut self, id: u32) {
+        self.requests += 1;
+        if self.waiting.iter().any(|&(i, _)| i == id) {
+            self.re_requests += 1;
+        }
         self.waiting.retain(|&(i, _)| i != id);
         self.waiting.push((id, self.round));
     }
 
+    /// Another host's read of `id` was seen: its answer is no extra one.
+    pub fn foreign_request(&mut self) {
+        self.requests += 1;
+    }
+
     /// A data frame on `id` arrived.
     pub fn received(&mut self, id: u32) -> Reply {
+        self.answers += 1;
         let Some(k) = self.waiting.iter().position(|&(i, _)| i == id) else {
             self.unsolicited += 1;
             return Reply::Unsolicited;
@@ -133,6 +161,39 @@ mod tests {
         assert_eq!(r.received(2), Reply::Current);
         assert_eq!(r.received(1), Reply::Current);
         assert_eq!(r.received(1), Reply::Unsolicited);
+    }
+
+    #[test]
+    fn more_answers_than_requests_is_told_at_the_next_round() {
+        let mut r = Rounds::new();
+        r.next_round();
+        r.sent(1);
+        r.sent(1); // a re-request: two answers are no extra
+        r.received(1);
+        r.received(1);
+        assert!(!r.next_round());
+        r.sent(1);
+        r.received(1);
+        assert!(!r.next_round());
+        r.sent(1);
+        r.received(1);
+        r.received(1); // a second device, or a copy
+        assert!(r.next_round());
+        r.sent(1);
+        r.foreign_request(); // another host reads it too
+        r.received(1);
+        r.received(1);
+        assert!(!r.next_round());
+        // A re-request's late duplicate that lands in the next round is
+        // explained by the re-request, not by a second device.
+        r.sent(1);
+        r.sent(1);
+        r.received(1);
+        assert!(!r.next_round());
+        r.sent(1);
+        r.received(1);
+        r.received(1);
+        assert!(!r.next_round());
     }
 
     #[test]

@@ -507,12 +507,18 @@ fn a_driver_that_does_not_answer_the_hash_read_gets_nothing_else() {
 struct Twice<B: Bus> {
     inner: B,
     id: u32,
+    /// Replies on `id` before the second device appears.
+    from: u64,
+    seen: u64,
 }
 
 impl<B: Bus> Bus for Twice<B> {
     fn send(&mut self, f: &Frame) -> std::io::Result<()> {
         if f.id == self.id && !f.rtr {
-            self.inner.send(f)?;
+            self.seen += 1;
+            if self.seen > self.from {
+                self.inner.send(f)?;
+            }
         }
         self.inner.send(f)
     }
@@ -533,6 +539,8 @@ fn two_devices_on_one_node_id_are_refused_before_anything_is_sent() {
         Box::new(Twice {
             inner: b,
             id: 0x0020_0000,
+            from: 0,
+            seen: 0,
         })
     });
     let err = Tinymovr::connect(Box::new(bus), paper_options(), None)
@@ -554,6 +562,34 @@ fn two_devices_on_one_node_id_are_refused_before_anything_is_sent() {
         "nothing but the hash read: {received:?}"
     );
     fault_row("two devices on one node id", &err.to_string(), None);
+}
+
+#[test]
+fn a_second_device_that_appears_mid_run_ends_the_run() {
+    // The red team's (stop 16, re-test): a second emulator started during
+    // the run; every read was answered twice, the copies were dropped,
+    // and the run "completed" (rc 0, 1118 replies dropped) with both
+    // drivers in closed loop after the host's IDLE.
+    let _one = serial();
+    let fw = &FIRMWARES[0];
+    let vel_id = frame_id(1, fw.hash8(), fw.id(Ep::VelEstimate));
+    let (bus, emu) = emulator_with(fw, Faults::default(), move |b| {
+        Box::new(Twice {
+            inner: b,
+            id: vel_id,
+            from: 100,
+            seen: 0,
+        })
+    });
+    let driver = Tinymovr::connect(Box::new(bus), paper_options(), None).unwrap();
+    let mut hil = HilPlant::with_options(driver, vertical_jump(), lenient()).unwrap();
+    let err = run_until_error(&mut hil, 1.0).expect("a second device ends the run");
+    assert!(
+        err.contains("two devices answer on node 1") && err.contains("sent to IDLE"),
+        "{err}"
+    );
+    drop(hil);
+    emu.finish();
 }
 
 #[test]
