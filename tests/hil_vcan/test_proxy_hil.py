@@ -53,11 +53,6 @@ def proxy_run(emulator, tmp_path, h):
          "--listen", f"tcp/127.0.0.1:{port}"],
         stderr=subprocess.PIPE, text=True,
     )
-    said = []
-
-    def logger(_env, _name, _status, _category, message):
-        said.append(message.decode(errors="replace") if isinstance(message, bytes) else str(message))
-
     failed = None
     try:
         proxy = tmp_path / "Robot.fmu"
@@ -75,8 +70,7 @@ def proxy_run(emulator, tmp_path, h):
         t0 = time.monotonic()
         try:
             res = simulate_fmu(str(proxy), start_values={"reference": 1}, output_interval=h, stop_time=6.0,
-                               output=["time", "psi_dot", "measured", "liftoff_time", "landing_time", "x"],
-                               logger=logger)
+                               output=["time", "psi_dot", "measured", "liftoff_time", "landing_time", "x"])
         except FMICallException as e:
             failed = e
         wall = time.monotonic() - t0
@@ -85,7 +79,13 @@ def proxy_run(emulator, tmp_path, h):
         err = bridge.communicate(timeout=30)[1]
     report = emu.stop()
     if failed is not None:
-        why = " | ".join(said[-3:]) + " | bridge: " + err[-1500:]
+        # The cause from the bridge's log, which has the FMU's messages.
+        # (Not through fmpy's `logger` argument: with it, a later FMU in
+        # the same process that logged an error crashed in fmi2DoStep, a
+        # segmentation fault two tests later, and not without it: fmpy's
+        # native logging proxy seems to keep the last such logger for the
+        # process, called after the Python callback was freed.)
+        why = f"{failed}; bridge: " + err[-1500:]
         if any(k in why for k in STALLED):
             raise Stalled(why)
         raise AssertionError(f"{failed}: {why}")
