@@ -53,14 +53,6 @@ const DRAIN_MAX: usize = 256;
 /// delivered; three in a row is not chance).
 const EXTRA_ROUNDS: u32 = 3;
 
-fn bus_error(bus_off: bool, description: String) -> HilError {
-    HilError::Bus(if bus_off {
-        format!("bus-off ({description})")
-    } else {
-        description
-    })
-}
-
 /// Settings of a connection.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConnectOptions {
@@ -359,39 +351,26 @@ impl Tinymovr {
         let window = self.opts.reply_timeout.min(Duration::from_millis(20));
         let deadline = Instant::now() + window;
         loop {
-            if let Some(sig) = self.stop.as_ref().map(|s| s.load(Ordering::Relaxed)) {
-                if sig != 0 {
-                    return Err(HilError::Interrupted(signal_name(sig)));
-                }
-            }
+            self.check_stop()?;
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 return Ok(());
             }
-            let event = self
-                .bus
-                .recv(left.min(WAIT_SLICE))
-                .map_err(|e| HilError::Bus(format!("read failed: {e}")))?;
-            match event {
-                Some(BusEvent::Frame(f)) if f.id == id => {
-                    self.log_frame(&f);
-                    if f.rtr {
-                        allowed += 1; // another host's read: its answer will come
-                    } else if allowed > 0 {
-                        allowed -= 1;
-                        let _ = self.rounds.received(id);
-                    } else {
-                        return Err(HilError::TwoDevices {
-                            node: self.opts.node,
-                        });
-                    }
-                }
-                Some(BusEvent::Frame(f)) => self.log_frame(&f),
-                Some(BusEvent::Error {
-                    bus_off,
-                    description,
-                }) => return Err(bus_error(bus_off, description)),
-                None => {}
+            let Some(f) = self.recv_frame(left.min(WAIT_SLICE))? else {
+                continue;
+            };
+            if f.id != id {
+                continue;
+            }
+            if f.rtr {
+                allowed += 1; // another host's read: its answer will come
+            } else if allowed > 0 {
+                allowed -= 1;
+                let _ = self.rounds.received(id);
+            } else {
+                return Err(HilError::TwoDevices {
+                    node: self.opts.node,
+                });
             }
         }
     }
@@ -525,11 +504,7 @@ impl Tinymovr {
     /// be written, or no valid reply for a watchdog timeout (our frames
     /// would keep kicking the watchdog of a driver we no longer hear).
     fn may_send(&self) -> Result<(), HilError> {
-        if let Some(sig) = self.stop.as_ref().map(|s| s.load(Ordering::Relaxed)) {
-            if sig != 0 {
-                return Err(HilError::Interrupted(signal_name(sig)));
-            }
-        }
+        self.check_stop()?;
         if let Some(e) = &self.log_error {
             return Err(HilError::Output(format!("CAN log: {e}")));
         }
@@ -749,60 +724,25 @@ impl Tinymovr {
                 deadline = deadline.min(t + self.watchdog());
             }
             while got.iter().any(Option::is_none) {
-                if let Some(sig) = self.stop.as_ref().map(|s| s.load(Ordering::Relaxed)) {
-                    if sig != 0 {
-                        return Err(HilError::Interrupted(signal_name(sig)));
-                    }
-                }
+                self.check_stop()?;
                 let left = deadline.saturating_duration_since(Instant::now());
                 if left.is_zero() {
                     break;
                 }
-                let event = self
-                    .bus
-                    .recv(left.min(WAIT_SLICE))
-                    .map_err(|e| HilError::Bus(format!("read failed: {e}")))?;
-                match event {
-                    Some(BusEvent::Frame(f)) => {
-                        self.log_frame(&f);
-                        // Requests (ours cannot come back; another host's
-                        // can) and frames on ids we did not ask are not
-                        // replies.
-                        if f.rtr && ids.contains(&f.id) {
-                            self.rounds.foreign_request();
-                        }
-                        let Some(j) = (0..N).find(|&k| !f.rtr && f.id == ids[k]) else {
-                            continue;
-                        };
-                        self.frames += 1;
-                        // Every frame on an id we read is decoded, the
-                        // ones we then skip too: a malformed frame is a
-                        // fault of the driver (or of a second node on its
-                        // id) whatever request it answers.
-                        let value = Value::decode(tys[j], f.payload()).map_err(|e| {
-                            HilError::MalformedReply {
-                                endpoint: names[j],
-                                detail: e,
-                            }
-                        })?;
-                        if self.rounds.received(f.id) != Reply::Current {
-                            continue;
-                        }
-                        let Some(k) = (0..N).find(|&k| got[k].is_none() && f.id == ids[k]) else {
-                            // The second answer of this round (to a
-                            // re-request): the first one counts.
-                            continue;
-                        };
-                        self.missed = 0;
-                        self.unanswered_since = None;
-                        got[k] = Some(value);
-                    }
-                    Some(BusEvent::Error {
-                        bus_off,
-                        description,
-                    }) => return Err(bus_error(bus_off, description)),
-                    None => {}
-                }
+                let Some(f) = self.recv_frame(left.min(WAIT_SLICE))? else {
+                    continue;
+                };
+                let Some((value, Reply::Current)) = self.reply_of(&f, &ids, &tys, &names)? else {
+                    continue;
+                };
+                let Some(k) = (0..N).find(|&k| got[k].is_none() && f.id == ids[k]) else {
+                    // The second answer of this round (to a re-request):
+                    // the first one counts.
+                    continue;
+                };
+                self.missed = 0;
+                self.unanswered_since = None;
+                got[k] = Some(value);
             }
             match (0..N).find(|&k| got[k].is_none()) {
                 None => return Ok(got.map(|v| v.expect("all replies are in"))),
@@ -835,34 +775,70 @@ impl Tinymovr {
         names: &[&'static str; N],
     ) -> Result<(), HilError> {
         for _ in 0..DRAIN_MAX {
-            let event = self
-                .bus
-                .recv(Duration::ZERO)
-                .map_err(|e| HilError::Bus(format!("read failed: {e}")))?;
-            match event {
-                Some(BusEvent::Frame(f)) => {
-                    self.log_frame(&f);
-                    if f.rtr && ids.contains(&f.id) {
-                        self.rounds.foreign_request();
-                    }
-                    let Some(j) = (0..N).find(|&k| !f.rtr && f.id == ids[k]) else {
-                        continue;
-                    };
-                    self.frames += 1;
-                    Value::decode(tys[j], f.payload()).map_err(|e| HilError::MalformedReply {
-                        endpoint: names[j],
-                        detail: e,
-                    })?;
-                    let _ = self.rounds.received(f.id);
-                }
-                Some(BusEvent::Error {
-                    bus_off,
-                    description,
-                }) => return Err(bus_error(bus_off, description)),
-                None => return Ok(()),
-            }
+            let Some(f) = self.recv_frame(Duration::ZERO)? else {
+                return Ok(());
+            };
+            self.reply_of(&f, ids, tys, names)?;
         }
         Ok(())
+    }
+
+    /// The next frame within `timeout`, logged; a bus error is an error.
+    fn recv_frame(&mut self, timeout: Duration) -> Result<Option<Frame>, HilError> {
+        let event = self
+            .bus
+            .recv(timeout)
+            .map_err(|e| HilError::Bus(format!("read failed: {e}")))?;
+        match event {
+            Some(BusEvent::Frame(f)) => {
+                self.log_frame(&f);
+                Ok(Some(f))
+            }
+            Some(BusEvent::Error {
+                bus_off,
+                description,
+            }) => Err(HilError::Bus(if bus_off {
+                format!("bus-off ({description})")
+            } else {
+                description
+            })),
+            None => Ok(None),
+        }
+    }
+
+    /// A frame read in a round or its drain, as a reply to one of `ids`:
+    /// None for anything else (requests, ours cannot come back but another
+    /// host's can; frames on ids not asked). A data frame on one of `ids`
+    /// is decoded whatever request it answers (a malformed frame is a
+    /// fault of the driver, or of a second node on its id), counted and
+    /// paired.
+    fn reply_of<const N: usize>(
+        &mut self,
+        f: &Frame,
+        ids: &[u32; N],
+        tys: &[Ty; N],
+        names: &[&'static str; N],
+    ) -> Result<Option<(Value, Reply)>, HilError> {
+        if f.rtr && ids.contains(&f.id) {
+            self.rounds.foreign_request();
+        }
+        let Some(j) = (0..N).find(|&k| !f.rtr && f.id == ids[k]) else {
+            return Ok(None);
+        };
+        self.frames += 1;
+        let value = Value::decode(tys[j], f.payload()).map_err(|e| HilError::MalformedReply {
+            endpoint: names[j],
+            detail: e,
+        })?;
+        Ok(Some((value, self.rounds.received(f.id))))
+    }
+
+    /// A signal asked the run to stop.
+    fn check_stop(&self) -> Result<(), HilError> {
+        match self.stop.as_ref().map(|s| s.load(Ordering::Relaxed)) {
+            Some(sig) if sig != 0 => Err(HilError::Interrupted(signal_name(sig))),
+            _ => Ok(()),
+        }
     }
 
     fn read_many<const N: usize>(&mut self, eps: [Ep; N]) -> Result<[Value; N], HilError> {
