@@ -5,13 +5,17 @@
 //! Rooms: [`physics`] is the mechanics, [`control`] the torque and reference,
 //! [`integrator`] the numerics, [`sim`] the hybrid stepper that puts them
 //! together; [`cli`] is the `wheelbot` command. None of them knows FMI,
-//! Zenoh or CAN; those layers sit on [`sim::Stepper`].
+//! Zenoh or CAN; those layers sit on [`sim::Stepper`]. [`variables`] is the
+//! one table of the model's variables (names, units, ranges) that every face
+//! declares and validates by.
 
 pub mod cli;
 pub mod control;
 #[cfg(feature = "design")]
 pub mod design;
+pub mod driver_limits;
 pub mod integrator;
 pub mod physics;
 pub mod sim;
 pub mod text_file;
+pub mod variables;

@@ -4,9 +4,10 @@
 //! functions of [`exports`]) and as an rlib, so that the packing tool and
 //! the tests can use the same variable table and model description.
 //!
-//! Rooms: [`variables`] is the one table; [`model`] is the FMI state machine
-//! and values in plain Rust; [`exports`] is the C shell around it;
-//! [`state`] the serialized FMU state; [`model_description`] the XML.
+//! Rooms: [`variables`] is the one table (the library's); [`model`] is the
+//! FMI state machine and values in plain Rust; [`exports`] is the C shell
+//! around it; [`state`] the serialized FMU state; [`model_description`] the
+//! XML.
 
 pub mod exports;
 pub mod ffi_types;

@@ -85,9 +85,14 @@ impl Default for ConnectOptions {
     }
 }
 
-/// The firmware's watchdog counts at 4 MHz / 32768 (its timeout reads
-/// back rounded down to a count of these).
-pub const WATCHDOG_TICK_HZ: f64 = 4e6 / 32768.0;
+/// The firmware's watchdog tick, its timeout range and its CAN node ids:
+/// stated once in the library (`wheelbot::driver_limits`), where the
+/// variable table declares them as `hil_watchdog`'s and `hil_node`'s min
+/// and max; `hil-run --watchdog/--node` and [`ConnectOptions::validate`]
+/// take them from there.
+pub use wheelbot::driver_limits::{
+    NODE_RANGE, WATCHDOG_RANGE, WATCHDOG_RANGE_WHY, WATCHDOG_TICK_HZ,
+};
 
 /// A watchdog timeout as the firmware counts it: its ticks, rounded down.
 pub fn counted_watchdog(secs: f64) -> f64 {
@@ -95,21 +100,6 @@ pub fn counted_watchdog(secs: f64) -> f64 {
     // is 2) must not lose one to the product's rounding.
     (secs * WATCHDOG_TICK_HZ * (1.0 + 1e-12)).floor() / WATCHDOG_TICK_HZ
 }
-
-/// The driver's watchdog timeouts a host may ask for (s): what the
-/// firmware's 16-bit counter holds, at least 2 of its ticks (one tick
-/// could trip between any two frames). The one statement of this limit:
-/// `hil-run --watchdog`, the FMU's `hil_watchdog` (its declared min and
-/// max) and [`ConnectOptions::validate`] take it from here.
-pub const WATCHDOG_RANGE: (f64, f64) = (2.0 / WATCHDOG_TICK_HZ, 65535.0 / WATCHDOG_TICK_HZ);
-
-/// Why [`WATCHDOG_RANGE`] is what it is, for messages.
-pub const WATCHDOG_RANGE_WHY: &str = "the firmware's watchdog counts 2 to 65535 ticks of 8.192 ms";
-
-/// The CAN node ids the firmware takes (`CAN_set_ID`: 1..=255; it
-/// refuses 0). The one statement of this limit: `hil-run --node`, the
-/// FMU's `hil_node` and [`ConnectOptions::validate`] take it from here.
-pub const NODE_RANGE: (u8, u8) = (1, 255);
 
 /// `[lo, hi]` with the numbers as given (shortest round trip), so that a
 /// message states a limit exactly as the code and the FMU hold it.
