@@ -8,6 +8,9 @@
 //! a row added later leaves the others' references where they were; they are
 //! grouped by causality (parameters 0.., inputs 100.., outputs 200..).
 
+mod setting;
+pub use setting::{config_variables, SetError, Value};
+
 /// FMI 2.0 scalar variable types of the table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum VarType {

@@ -7,7 +7,7 @@
 //! Clone + serde, and the stepper inside continues bit for bit from a copy.
 
 use crate::hil::{HilHandle, HilSettings};
-use crate::variables::{self, Causality, Range, Slot, VarType, Variable};
+use crate::variables::{self, Causality, Range, SetError, Slot, VarType, Variable};
 use serde::{Deserialize, Serialize};
 use wheelbot::control::{ControlMode, Profile, Reference, Table};
 use wheelbot::physics::Params;
@@ -277,17 +277,19 @@ impl Model {
         for (&vr, &x) in vrs.iter().zip(values) {
             let v = lookup(vr, VarType::Real)?;
             self.check_settable(v)?;
-            if !x.is_finite() {
-                return Err(format!("`{}` must be finite, got {x}", v.name));
-            }
-            if let Some(Range::Real(lo, hi)) = v.range {
-                if !(lo..=hi).contains(&x) {
-                    return Err(format!(
-                        "`{}` must be within [{lo:e}, {hi:e}] (its min and max), got {x}",
-                        v.name
-                    ));
-                }
-            }
+            // The table's check (the one `--set` and Python use), in the
+            // FMU's words.
+            v.check(variables::Value::Real(x)).map_err(|e| match e {
+                _ if !x.is_finite() => format!("`{}` must be finite, got {x}", v.name),
+                SetError::OutOfRange {
+                    range: Range::Real(lo, hi),
+                    ..
+                } => format!(
+                    "`{}` must be within [{lo:e}, {hi:e}] (its min and max), got {x}",
+                    v.name
+                ),
+                e => e.to_string(),
+            })?;
         }
         for (&vr, &x) in vrs.iter().zip(values) {
             let v = lookup(vr, VarType::Real)?;
@@ -316,11 +318,14 @@ impl Model {
         for (&vr, &x) in vrs.iter().zip(values) {
             let v = lookup(vr, VarType::Integer)?;
             self.check_settable(v)?;
-            if let Some(Range::Integer(lo, hi)) = v.range {
-                if !(lo..=hi).contains(&x) {
-                    return Err(format!("`{}` must be within {lo}..{hi}, got {x}", v.name));
-                }
-            }
+            v.check(variables::Value::Integer(x.into()))
+                .map_err(|e| match e {
+                    SetError::OutOfRange {
+                        range: Range::Integer(lo, hi),
+                        ..
+                    } => format!("`{}` must be within {lo}..{hi}, got {x}", v.name),
+                    e => e.to_string(),
+                })?;
         }
         for (&vr, &x) in vrs.iter().zip(values) {
             match lookup(vr, VarType::Integer)?.slot {

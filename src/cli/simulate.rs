@@ -3,7 +3,7 @@
 use super::{animate, outputs, plot, run};
 use crate::control::{ControlMode, Profile, Reference, Table};
 use crate::physics::Params;
-use crate::sim::{Config, ContactModel};
+use crate::sim::Config;
 use clap::{Args, ValueEnum};
 use std::io::Write;
 use std::path::PathBuf;
@@ -84,27 +84,23 @@ pub enum Declared {
     },
 }
 
-/// The declared type and range of a `--set` name (`None`: unknown).
+/// The declared type and range of a `--set` name (`None`: unknown), from
+/// the variable table ([`crate::variables`]).
 pub fn declared(name: &str) -> Option<Declared> {
-    use crate::sim::config::{H_MAX_RANGE, MAX_STEPS_RANGE, RTOL_RANGE};
-    let int = |min: i64, max: i64| Some(Declared::Integer { min, max });
-    let real = |r: crate::physics::params::Range| {
-        Some(Declared::Real {
-            min: r.min,
-            max: r.max,
-        })
-    };
-    match name {
-        "contact_model" => int(0, 1),
-        "control_mode" => int(0, 2),
-        "reference" => int(1, 2),
-        "max_steps" => int(MAX_STEPS_RANGE.0 as i64, MAX_STEPS_RANGE.1 as i64),
-        "rtol" => real(RTOL_RANGE),
-        "h_max" => real(H_MAX_RANGE),
-        _ => crate::physics::params::RANGES
-            .iter()
-            .find(|r| r.name == name)
-            .and_then(|&r| real(r)),
+    use crate::variables::Range;
+    if name == "reference" {
+        // --set refuses it; its codes here are the built-in references.
+        return Some(Declared::Integer { min: 1, max: 2 });
+    }
+    match crate::variables::by_name(name)
+        .filter(|v| v.in_config())?
+        .range?
+    {
+        Range::Real(min, max) => Some(Declared::Real { min, max }),
+        Range::Integer(min, max) => Some(Declared::Integer {
+            min: min.into(),
+            max: max.into(),
+        }),
     }
 }
 
@@ -146,6 +142,7 @@ pub fn apply_sets(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
 /// here is the `--set`'s alone. `reference` is refused: the reference is
 /// `--reference` or `--reference-file` (`table_given` words the message).
 pub fn apply_each(cfg: &mut Config, sets: &[String], table_given: bool) -> Result<(), String> {
+    use crate::variables::{by_name, SetError, Value, VarType};
     check_once(sets)?;
     for s in sets {
         let (name, value) = s
@@ -163,70 +160,34 @@ pub fn apply_each(cfg: &mut Config, sets: &[String], table_given: bool) -> Resul
                  horizontal-jump) or --reference-file{given}, not with --set"
             ));
         }
-        if INTEGERS.contains(&name) {
-            let i: i64 = value
-                .parse()
-                .map_err(|_| format!("--set {name}: `{value}` is not an integer"))?;
-            let choice = |ok: bool, what: &str| {
-                if ok {
-                    Ok(())
-                } else {
-                    Err(format!("--set {name}: {what}, got {i}"))
-                }
-            };
-            match name {
-                "contact_model" => {
-                    cfg.contact = ContactModel::from_code(i as i32)
-                        .filter(|_| i32::try_from(i).is_ok())
-                        .ok_or_else(|| {
-                            format!(
-                                "--set {name}: 0 (the paper's) or 1 (slip and impacts), got {i}"
-                            )
-                        })?;
-                }
-                "control_mode" => {
-                    let mode = i32::try_from(i).ok().and_then(ControlMode::from_code);
-                    choice(
-                        mode.is_some(),
-                        "0 (torque), 1 (proportional) or 2 (the driver's velocity loop)",
-                    )?;
-                    cfg.control = mode.expect("checked");
-                }
-                _ => {
-                    let (lo, hi) = crate::sim::config::MAX_STEPS_RANGE;
-                    cfg.max_steps = u64::try_from(i)
-                        .ok()
-                        .filter(|n| (lo..=hi).contains(n))
-                        .ok_or_else(|| {
-                            format!("--set {name}: must be within [{lo}, {hi}], got {i}")
-                        })?;
-                }
-            }
-            continue;
-        }
-        let v: f64 = value
-            .parse()
-            .map_err(|_| format!("--set {name}: `{value}` is not a number"))?;
-        let range = match declared(name) {
-            Some(Declared::Real { min, max }) => (min, max),
-            _ => {
-                return Err(format!(
-                    "--set: unknown parameter `{name}`; known: {}",
-                    known_names()
-                ))
-            }
+        // The value is read as the table types the name (a number for an
+        // unknown one, so that its message is about the name); the check
+        // is the library's (Config::set), the words are --set's.
+        let integer = by_name(name).is_some_and(|v| v.in_config() && v.ty == VarType::Integer);
+        let v = if integer {
+            Value::Integer(
+                value
+                    .parse()
+                    .map_err(|_| format!("--set {name}: `{value}` is not an integer"))?,
+            )
+        } else {
+            Value::Real(
+                value
+                    .parse()
+                    .map_err(|_| format!("--set {name}: `{value}` is not a number"))?,
+            )
         };
-        if !(v.is_finite() && (range.0..=range.1).contains(&v)) {
-            return Err(format!(
-                "--set {name}: parameter `{name}` must be within [{:e}, {:e}], got {v}",
-                range.0, range.1
-            ));
-        }
-        match name {
-            "rtol" => cfg.rtol = v,
-            "h_max" => cfg.h_max = v,
-            _ => cfg.params.set(name, v).map_err(|e| e.to_string())?,
-        }
+        cfg.set(name, v).map_err(|e| match e {
+            SetError::Unknown(_) | SetError::NotInConfig(_) => format!(
+                "--set: unknown parameter `{name}`; known: {}",
+                known_names()
+            ),
+            SetError::OutOfRange {
+                value: Value::Real(_),
+                ..
+            } => format!("--set {name}: parameter `{name}` {}", e.reason()),
+            e => format!("--set {name}: {}", e.reason()),
+        })?;
     }
     Ok(())
 }
