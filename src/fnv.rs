@@ -1,4 +1,4 @@
-//! FNV-1a hashes: 64-bit for the FMU-state checksum, 128-bit for the GUID.
+//! FNV-1a hashes: 64-bit for the saved-state checksum ([`crate::saved_state`]), 128-bit for the FMU's GUID.
 //! Not cryptographic; they only need to catch corruption and tell contents
 //! apart, and they are a few lines with no dependency.
 

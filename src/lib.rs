@@ -14,8 +14,10 @@ pub mod control;
 #[cfg(feature = "design")]
 pub mod design;
 pub mod driver_limits;
+pub mod fnv;
 pub mod integrator;
 pub mod physics;
+pub mod saved_state;
 pub mod sim;
 pub mod text_file;
 pub mod variables;

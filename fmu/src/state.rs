@@ -1,97 +1,36 @@
-//! The serialized form of an FMU state (fmi2SerializeFMUstate).
-//!
-//! Layout, little-endian:
-//!
-//! | bytes | field |
-//! |---|---|
-//! | 8 | magic `WPFMUST\0` |
-//! | 4 | format version |
-//! | 8 | model id: FNV-1a 64 of the GUID and the FMU's version |
-//! | 8 | payload length |
-//! | 8 | checksum: FNV-1a 64 over the header fields above and the payload |
-//! | n | payload: the `Model` in postcard (floats as their 8 bytes, exact) |
-//!
-//! The magic and version reject foreign buffers, the model id a state of
-//! another build of the FMU (whose variables or internals may differ), the
-//! checksum corruption. Decoding never trusts the length field further than
-//! the buffer it was given.
+//! The serialized form of an FMU state (fmi2SerializeFMUstate): the
+//! library's format (`wheelbot::saved_state`, whose doc gives the layout)
+//! with the whole `Model` as its payload and, as model id, FNV-1a 64 of the
+//! GUID and the FMU's version: a state of another build of the FMU (whose
+//! variables or internals may differ) is refused. A decoded model is
+//! checked as the setters would have checked it before it is used.
 
-use crate::hash::{fnv1a_64, Fnv64};
 use crate::model::{Model, Res};
+use wheelbot::saved_state::Envelope;
+pub use wheelbot::saved_state::HEADER_LEN;
 
-const MAGIC: [u8; 8] = *b"WPFMUST\0";
 /// Version 2: the step budget (`h_max`, `max_steps`) and the last step's
 /// status joined the state. Version 3: `reference_file` and its table.
 const FORMAT: u32 = 3;
-pub const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8;
 
-fn model_id() -> u64 {
+fn envelope() -> Envelope {
     let mut s = String::from(crate::model_description::guid());
     s.push_str(env!("CARGO_PKG_VERSION"));
-    fnv1a_64(s.as_bytes())
-}
-
-fn checksum(head: &[u8], payload: &[u8]) -> u64 {
-    Fnv64::default().update(head).update(payload).finish()
+    Envelope {
+        reader: "this FMU",
+        format: FORMAT,
+        model_id: crate::hash::fnv1a_64(s.as_bytes()),
+    }
 }
 
 pub fn encode(m: &Model) -> Res<Vec<u8>> {
-    let payload =
-        postcard::to_allocvec(m).map_err(|e| format!("cannot encode the FMU state: {e}"))?;
-    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
-    out.extend_from_slice(&MAGIC);
-    out.extend_from_slice(&FORMAT.to_le_bytes());
-    out.extend_from_slice(&model_id().to_le_bytes());
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    let sum = checksum(&out, &payload);
-    out.extend_from_slice(&sum.to_le_bytes());
-    out.extend_from_slice(&payload);
-    Ok(out)
-}
-
-fn u64_at(b: &[u8], at: usize) -> u64 {
-    u64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"))
+    envelope().encode(m)
 }
 
 /// Decodes a buffer made by [`encode`], exactly: a buffer longer than the
 /// state it holds is refused too (the caller's size is part of the request).
 pub fn decode(b: &[u8]) -> Res<Model> {
-    if b.len() < HEADER_LEN || b[..8] != MAGIC {
-        return Err("not a serialized state of this FMU (bad magic)".into());
-    }
-    let format = u32::from_le_bytes(b[8..12].try_into().expect("4 bytes"));
-    if format != FORMAT {
-        return Err(format!(
-            "serialized state has format {format}, this FMU reads {FORMAT}"
-        ));
-    }
-    if u64_at(b, 12) != model_id() {
-        return Err(
-            "serialized state comes from another build of this FMU (model id differs)".into(),
-        );
-    }
-    let len = u64_at(b, 20);
-    let avail = (b.len() - HEADER_LEN) as u64;
-    if len > avail {
-        return Err(format!(
-            "serialized state is truncated: payload of {len} bytes, {avail} given"
-        ));
-    }
-    if len < avail {
-        return Err(format!(
-            "serialized state has {} bytes after its payload of {len} (the size given is not the state's)",
-            avail - len
-        ));
-    }
-    let payload = &b[HEADER_LEN..HEADER_LEN + len as usize];
-    if checksum(&b[..28], payload) != u64_at(b, 28) {
-        return Err("serialized state is corrupt (checksum mismatch)".into());
-    }
-    let (m, rest): (Model, &[u8]) = postcard::take_from_bytes(payload)
-        .map_err(|e| format!("serialized state does not decode: {e}"))?;
-    if !rest.is_empty() {
-        return Err("serialized state has trailing bytes in its payload".into());
-    }
+    let m: Model = envelope().decode(b)?;
     m.check_invariants()
         .map_err(|e| format!("serialized state is inconsistent: {e}"))?;
     Ok(m)
@@ -180,7 +119,10 @@ mod tests {
                 for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                     let mut b = good.clone();
                     b[o..o + 8].copy_from_slice(&v.to_le_bytes());
-                    let sum = checksum(&b[..28], &b[HEADER_LEN..]);
+                    let sum = crate::hash::Fnv64::default()
+                        .update(&b[..28])
+                        .update(&b[HEADER_LEN..])
+                        .finish();
                     b[28..36].copy_from_slice(&sum.to_le_bytes());
                     if let Ok(d) = decode(&b) {
                         assert!(
