@@ -23,6 +23,13 @@ pub struct Sim {
 /// What `__reduce__` gives pickle: the function and its arguments.
 type Reduced<'py> = (Bound<'py, PyAny>, (Bound<'py, PyBytes>, f64));
 
+fn type_name(x: &Bound<'_, PyAny>) -> String {
+    x.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
 pub fn raise_step(f: &crate::core::StepFailure) -> PyErr {
     err(failure_kind(f), failure_message(f))
 }
@@ -83,11 +90,39 @@ impl Sim {
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        action: Option<f64>,
-        h: Option<f64>,
-        out: Option<Bound<'py, PyArray1<f64>>>,
+        action: Option<&Bound<'py, PyAny>>,
+        h: Option<&Bound<'py, PyAny>>,
+        out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let h = arrays::step_size(h.unwrap_or(self.dt))?;
+        let number = |x: Option<&Bound<'py, PyAny>>, what: &str| -> PyResult<Option<f64>> {
+            match x.filter(|x| !x.is_none()) {
+                None => Ok(None),
+                Some(x) if x.is_instance_of::<pyo3::types::PyBool>() => Err(err(
+                    Kind::InputType,
+                    format!("{what}: expected a number, got a bool"),
+                )),
+                Some(x) => x.extract::<f64>().map(Some).map_err(|_| {
+                    err(
+                        Kind::InputType,
+                        format!("{what}: expected a number, got {}", type_name(x)),
+                    )
+                }),
+            }
+        };
+        let action = number(action, "action")?;
+        let h = arrays::step_size(number(h, "h")?.unwrap_or(self.dt))?;
+        let out = match out.filter(|o| !o.is_none()) {
+            None => None,
+            Some(o) => Some(o.cast::<PyArray1<f64>>().cloned().map_err(|_| {
+                err(
+                    Kind::InputType,
+                    format!(
+                        "out: expected a 1-D float64 numpy array, got {}",
+                        type_name(o)
+                    ),
+                )
+            })?),
+        };
         let action = self.check_action(action)?;
         if let Some(o) = &out {
             if o.len() != N_OUT {
