@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Every test: formatting, lints, the Rust tests of the whole workspace and
-# the Python (fmpy) tests of the FMU. Works on a fresh machine with the Rust
-# toolchain and python3; the venv is made here.
+# Every test: formatting, lints, the Rust tests of the whole workspace, the
+# Python (fmpy) tests of the FMU and the Python package's tests. Works on a
+# fresh machine with the Rust toolchain and python3; the venv is made here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,5 +22,11 @@ cargo run --release -q -p fmu
 # --workspace`, so that Zenoh is compiled once.
 cargo build --release -q --workspace --all-targets
 cargo test --release --workspace
+# The Python package (python/, PyO3 + maturin): built into a wheel and
+# installed into the test venv as a user would (`pip install ./python`;
+# maturin reuses the workspace's compiled crates), then its tests, which
+# also run the examples under examples/python.
+.venv/bin/pip install -q --disable-pip-version-check ./python
 .venv/bin/python -m pytest -q tests/python
+.venv/bin/python -m pytest -q python/tests
 echo "all tests passed"

@@ -14,7 +14,7 @@ env.action_space.seed(0)
 ret, steps = 0.0, 0
 while True:
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-    ret += reward
+    ret += float(reward)
     steps += 1
     if terminated or truncated:
         break

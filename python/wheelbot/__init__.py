@@ -12,7 +12,7 @@ environment ``wheelbot/Jump-v0`` (registered when gymnasium is installed).
 from __future__ import annotations
 
 import os
-from typing import Any, Optional, Union
+from typing import Any, Literal, Optional, Union
 
 import numpy as np
 
@@ -96,7 +96,7 @@ def batch(
     dt: float = 1e-3,
     objective: str = "total-distance",
     threads: Optional[int] = None,
-    on_error: str = "raise",
+    on_error: Literal["raise", "nan"] = "raise",
     base: Optional[Params] = None,
 ) -> "dict[str, Any]":
     """Runs many simulations in parallel (rayon threads, the GIL released;

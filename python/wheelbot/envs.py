@@ -106,7 +106,8 @@ class JumpEnv(gym.Env):
         self.dt = float(dt)
         self.t_max = float(t_max)
         self.max_landings = int(max_landings)
-        self.action_space = _action_space(self.params)
+        self._box = _action_space(self.params)
+        self.action_space = self._box
         self.observation_space = _observation_space()
         self._sim = Sim(self.params, None, self.dt)
         self._row = np.zeros(len(OUTPUTS))
@@ -132,7 +133,7 @@ class JumpEnv(gym.Env):
             raise InputError(f"action: expected shape (1,), got {np.shape(action)}")
         if not np.isfinite(a[0]):
             raise InputError(f"action must be finite, got {a[0]}")
-        a = np.clip(a, self.action_space.low, self.action_space.high)
+        a = np.clip(a, self._box.low, self._box.high)
         self._sim.step(float(a[0]), self.dt, self._row)
         f = self._figure_now()
         reward = (f - self._last) / self._r2
