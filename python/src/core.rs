@@ -136,6 +136,10 @@ pub struct Core {
     /// refused until a reset or a set_state.
     #[serde(skip)]
     pub broken: Option<String>,
+    /// The outputs after the latest step (each step computes them once:
+    /// they cost a solve of the contact forces).
+    #[serde(skip)]
+    out: Option<Outputs>,
 }
 
 impl Core {
@@ -150,6 +154,7 @@ impl Core {
             figures: Figures::default(),
             events: Vec::new(),
             broken: None,
+            out: None,
         })
     }
 
@@ -180,6 +185,7 @@ impl Core {
         let target = self.time + h;
         let dt = target - self.stepper.time();
         self.events.clear();
+        self.out = None;
         if dt <= 0.0 {
             self.time = target.max(self.time);
             return Ok(());
@@ -205,6 +211,7 @@ impl Core {
         }
         let o = self.stepper.outputs();
         self.figures.see(None, &o);
+        self.out = Some(o);
         if adv.terminated {
             self.time = adv.time;
             self.ended = true;
@@ -235,7 +242,8 @@ impl Core {
 
     /// The observation row ([`output_names`]).
     pub fn write(&self, out: &mut [f64]) {
-        write_outputs(&self.stepper.outputs(), out);
+        let o = self.out.unwrap_or_else(|| self.stepper.outputs());
+        write_outputs(&o, out);
     }
 
     pub fn inputs(&self) -> Inputs {

@@ -139,18 +139,23 @@ impl Sim {
             .step_caught(action, h)
             .map_err(|f| raise_step(&f))?;
         let arr = match out {
-            Some(o) => o,
-            None => PyArray1::zeros(py, N_OUT, false),
+            Some(o) => {
+                let mut w = o
+                    .try_readwrite()
+                    .map_err(|e| err(Kind::Input, format!("out: {e}")))?;
+                let s = w
+                    .as_slice_mut()
+                    .map_err(|e| err(Kind::Input, format!("out: {e}")))?;
+                self.core.write(s);
+                drop(w);
+                o
+            }
+            None => {
+                let mut row = [0.0; N_OUT];
+                self.core.write(&mut row);
+                PyArray1::from_slice(py, &row)
+            }
         };
-        {
-            let mut w = arr
-                .try_readwrite()
-                .map_err(|e| err(Kind::Input, format!("out: {e}")))?;
-            let s = w
-                .as_slice_mut()
-                .map_err(|e| err(Kind::Input, format!("out: {e}")))?;
-            self.core.write(s);
-        }
         Ok(arr)
     }
 
