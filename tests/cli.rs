@@ -496,8 +496,10 @@ fn a_closed_or_full_stdout_is_an_error_not_a_panic() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(3), "{err}");
         assert!(!err.contains("panicked"), "{err}");
-        assert!(err.contains("stdout"), "{err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        // One line says it (after the run's figures and the files written).
+        let last = err.trim_end().lines().last().unwrap_or_default();
+        assert!(last.contains("stdout"), "{err}");
+        assert_eq!(err.matches("stdout").count(), 1, "{err}");
     }
 }
 

@@ -2,15 +2,16 @@
 //! writes) against the simulation of the same reference with the driver's
 //! velocity loop (`control_mode = 2`): the differences in `psi_dot` and
 //! `I_q` at the run's rows, and in the lift-off time, printed and plotted.
-//! What difference to expect, and why, is in `docs/sim-vs-hil.md`.
+//! What difference to expect, and why, is in `docs/src/hil.md`.
 
+use super::figure::{self, Figure, Line, Mark, Panel, BLUE_, VERMILION};
+use super::report;
 use super::simulate::{apply_sets, ReferenceArg};
 use crate::control::{ControlMode, Profile, Reference};
 use crate::sim::{Config, EventKind, Phase, StepError, Stepper};
 use clap::Args;
 use plotters::prelude::*;
 use serde::Serialize;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -30,7 +31,8 @@ pub struct CompareArgs {
     /// `reference` (that is `--reference`).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
-    /// SVG: psi_dot and I_q of both runs, and their differences.
+    /// A figure (.png or .svg): psi_dot and I_q of both runs, and their
+    /// differences.
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Summary JSON; `-` for standard output.
@@ -310,101 +312,79 @@ pub fn compare(cfg: Config, hil: &[HilRow]) -> Result<Comparison, String> {
     })
 }
 
-type Get = fn(&Pair) -> f64;
-/// A panel: title, unit, and its curves (name, value, colour).
-type PanelSpec = (
-    &'static str,
-    &'static str,
-    Vec<(&'static str, Get, RGBColor)>,
-);
+/// Four panels over time: psi_dot of both runs, I_q of both runs, and
+/// their differences (HIL − simulation), each lift-off marked.
+struct ComparePlot<'a>(&'a Comparison);
 
-/// Three panels over time: psi_dot of both runs, I_q of both runs, and
-/// the differences (HIL − simulation).
+impl Figure for ComparePlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1200, figure::TITLE_HEIGHT + 2 * 390)
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), String> {
+        let c = self.0;
+        let series = |f: fn(&Pair) -> f64| c.pairs.iter().map(|p| (p.time, f(p))).collect();
+        let mut panels = [
+            Panel::new(
+                "(a) relative pendulum rate",
+                "t (s)",
+                "psi_dot (rad/s)",
+                vec![
+                    Line::new("HIL", VERMILION, series(|p| p.hil_psi_dot)),
+                    Line::new("simulation", BLUE_, series(|p| p.sim_psi_dot)),
+                ],
+            ),
+            Panel::new(
+                "(b) motor current",
+                "t (s)",
+                "I_q (A)",
+                vec![
+                    Line::new("HIL", VERMILION, series(|p| p.hil_i_q)),
+                    Line::new("simulation", BLUE_, series(|p| p.sim_i_q)),
+                ],
+            ),
+            Panel::new(
+                "(c) HIL − simulation: psi_dot",
+                "t (s)",
+                "rad/s",
+                vec![Line::new(
+                    "psi_dot",
+                    VERMILION,
+                    series(|p| p.hil_psi_dot - p.sim_psi_dot),
+                )],
+            ),
+            Panel::new(
+                "(d) HIL − simulation: I_q",
+                "t (s)",
+                "A",
+                vec![Line::new("I_q", BLUE_, series(|p| p.hil_i_q - p.sim_i_q))],
+            ),
+        ];
+        for p in &mut panels {
+            p.marks = [(c.hil_liftoff_time, VERMILION), (c.sim_liftoff_time, BLUE_)]
+                .into_iter()
+                .filter_map(|(t, colour)| Some(Mark { at: t?, colour }))
+                .collect();
+        }
+        figure::title(
+            root,
+            "HIL run against the simulation of the driver's loop (lift-offs marked)",
+        )?;
+        for (p, area) in panels.iter().zip(figure::cells(root, 2, 2).iter()) {
+            figure::draw_panel(root, area, p)?;
+        }
+        Ok(())
+    }
+}
+
 pub fn plot(c: &Comparison, path: &Path) -> Result<(), String> {
     if c.pairs.len() < 2 {
-        return Err("nothing to plot".into());
+        return Err(format!("--plot {}: nothing to plot", path.display()));
     }
-    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let root = SVGBackend::new(path, (1000, 900)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let areas = root.split_evenly((3, 1));
-    let (t0, t1) = (c.pairs[0].time, c.pairs[c.pairs.len() - 1].time);
-    let panels: [PanelSpec; 3] = [
-        (
-            "psi_dot",
-            "rad/s",
-            vec![
-                ("HIL", |p| p.hil_psi_dot, RED),
-                ("simulation", |p| p.sim_psi_dot, BLUE),
-            ],
-        ),
-        (
-            "I_q",
-            "A",
-            vec![
-                ("HIL", |p| p.hil_i_q, RED),
-                ("simulation", |p| p.sim_i_q, BLUE),
-            ],
-        ),
-        (
-            "HIL − simulation",
-            "rad/s, A",
-            vec![
-                ("psi_dot", |p| p.hil_psi_dot - p.sim_psi_dot, RED),
-                ("I_q", |p| p.hil_i_q - p.sim_i_q, BLUE),
-            ],
-        ),
-    ];
-    for (area, (title, unit, series)) in areas.iter().zip(panels) {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (_, g, _) in &series {
-            for p in &c.pairs {
-                lo = lo.min(g(p));
-                hi = hi.max(g(p));
-            }
-        }
-        let pad = ((hi - lo) * 0.05).max(1e-9);
-        let mut chart = ChartBuilder::on(area)
-            .caption(title, ("sans-serif", 18))
-            .margin(8)
-            .x_label_area_size(30)
-            .y_label_area_size(60)
-            .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .y_desc(unit)
-            .draw()
-            .map_err(|e| err(&e))?;
-        for (name, g, colour) in series {
-            chart
-                .draw_series(LineSeries::new(
-                    c.pairs.iter().map(|p| (p.time, g(p))),
-                    colour,
-                ))
-                .map_err(|e| err(&e))?
-                .label(name)
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], colour));
-        }
-        for (t, colour) in [(c.hil_liftoff_time, RED), (c.sim_liftoff_time, BLUE)] {
-            if let Some(t) = t {
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        [(t, lo - pad), (t, hi + pad)],
-                        colour.mix(0.4),
-                    )))
-                    .map_err(|e| err(&e))?;
-            }
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
-    }
-    root.present().map_err(|e| err(&e))
+    figure::render(&ComparePlot(c), "--plot", path)
 }
 
 pub fn config_from(args: &CompareArgs) -> Result<Config, String> {
@@ -461,6 +441,14 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
             }
         }
     }
+    if let Some(p) = args.plot.as_deref() {
+        figure::format_of("--plot", p)?;
+    }
+    let outs: Vec<(&str, &Path)> = outputs
+        .iter()
+        .filter_map(|(n, p)| Some((*n, (*p)?)))
+        .collect();
+    super::outputs::check_writable(&outs)?;
     let cfg = config_from(args)?;
     let text = crate::text_file::read_regular(&args.hil, MAX_HIL_CSV_BYTES, "a HIL run's CSV")
         .map_err(|e| format!("--hil {}: {e}", args.hil.display()))?;
@@ -468,13 +456,8 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
     let csv = read_hil_csv(&text).map_err(at)?;
     check_set_points(&cfg, &csv.set_points).map_err(at)?;
     let c = compare(cfg, &csv.rows)?;
-    if let Some(p) = &args.plot {
-        plot(&c, p)?;
-    }
     let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.4} s"));
-    // Not `eprintln!`: a closed stderr must not turn a result into a panic.
-    let _ = writeln!(
-        std::io::stderr(),
+    report::say(&format!(
         "{} rows ({} after the simulation's end not compared): psi_dot max |HIL − sim| {:.4} \
          rad/s (rms {:.4}); I_q max {:.4} A (rms {:.4}); lift-off HIL {}, simulation {}, \
          difference {}",
@@ -487,11 +470,18 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
         fmt(c.hil_liftoff_time),
         fmt(c.sim_liftoff_time),
         fmt(c.liftoff_difference)
-    );
+    ));
+    if let Some(p) = &args.plot {
+        plot(&c, p)?;
+        report::wrote(p);
+    }
     let json = serde_json::to_string_pretty(&c).expect("the comparison serializes");
     match args.summary_json.as_deref() {
         Some("-") => super::to_stdout("the summary", &(json + "\n")),
-        Some(f) => std::fs::write(f, json + "\n").map_err(|e| format!("{f}: {e}"))?,
+        Some(f) => {
+            std::fs::write(f, json + "\n").map_err(|e| format!("{f}: {e}"))?;
+            report::wrote(Path::new(f));
+        }
         None => {}
     }
     Ok(())

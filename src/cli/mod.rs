@@ -4,16 +4,20 @@
 
 pub mod animate;
 pub mod compare;
+pub mod figure;
 #[cfg(feature = "design")]
 pub mod interrupt;
 #[cfg(feature = "design")]
 pub mod optimize;
 pub mod outputs;
 pub mod plot;
+pub mod report;
 pub mod run;
 pub mod simulate;
 #[cfg(feature = "design")]
 pub mod sweep;
+#[cfg(feature = "design")]
+pub mod sweep_plot;
 
 /// The exit status of a result that could not be written to standard
 /// output (a closed pipe, a full device); refusals of arguments are 2.

@@ -11,7 +11,7 @@ use crate::design::family::{table_csv, DEFAULT_PSI_DOT_MAX, PAPER_HORIZONTAL, PA
 use crate::design::{evaluate, minimize_until, Family, Objective, Parametrisation, SearchOptions};
 use crate::sim::Config;
 use clap::{Args, ValueEnum};
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -63,19 +63,22 @@ pub struct OptimizeArgs {
     #[arg(long, default_value_t = 8.0)]
     pub t_end: f64,
     /// Directory for best_reference.csv, convergence.csv, summary.json,
-    /// best_run.csv, best.svg and best.html (the animation, at 1/4 speed).
-    #[arg(long, default_value = "optimize")]
+    /// best_run.csv, the figures best.<ext> and best_jumps.<ext>, and
+    /// best.html (the animation, at 1/4 speed); made if missing.
+    #[arg(long, value_name = "DIR")]
     pub out_dir: PathBuf,
+    /// The figures' format: png or svg.
+    #[arg(long, value_name = "png|svg", default_value = "svg")]
+    pub figures: String,
 }
 
-/// The files written to `--out-dir` (and `best_jumps.svg` when the best
-/// run flies).
-const OUTPUTS: [&str; 6] = [
+/// The files written to `--out-dir` besides the figures `best.<ext>` and
+/// (when the best run flies) `best_jumps.<ext>`.
+const OUTPUTS: [&str; 5] = [
     "best_reference.csv",
     "convergence.csv",
     "summary.json",
     "best_run.csv",
-    "best.svg",
     "best.html",
 ];
 
@@ -425,17 +428,27 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
     }
     super::sweep::check_threads(args.threads)?;
     let prob = problem_from(args)?;
+    let ext = match args.figures.as_str() {
+        "png" | "svg" => args.figures.as_str(),
+        other => return Err(format!("--figures: png or svg, got `{other}`")),
+    };
     // Every output path before the search: all are written or none.
     let dir = &args.out_dir;
-    let svg = dir.join("best.svg");
+    let svg = dir.join(format!("best.{ext}"));
+    super::figure::format_of("--figures", &svg)?;
     let files: Vec<PathBuf> = OUTPUTS
         .iter()
         .map(|n| dir.join(n))
-        .chain([jumps_path(&svg)])
+        .chain([svg.clone(), jumps_path(&svg)])
         .collect();
     let outs: Vec<(&str, &std::path::Path)> =
         files.iter().map(|p| ("--out-dir", p.as_path())).collect();
-    let made = super::outputs::check_writable(&outs)?;
+    // The directory is asked for: made (and said), then the files probed.
+    let made = super::outputs::make_out_dir("--out-dir", dir)?;
+    if let Err(e) = super::outputs::check_writable(&outs) {
+        made.undo();
+        return Err(e);
+    }
     let opts = SearchOptions {
         seed: args.seed,
         population: args.population,
@@ -448,7 +461,7 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         pool = pool.num_threads(n);
     }
     let pool = pool.build().map_err(|e| format!("--threads: {e}"))?;
-    let bar = if std::io::stderr().is_terminal() {
+    let bar = if std::io::stderr().is_terminal() && super::report::progress_allowed() {
         indicatif::ProgressBar::new(args.generations as u64)
     } else {
         indicatif::ProgressBar::hidden()
@@ -475,10 +488,11 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
     let paper = vertical.value.clone()?.value;
     let horizontal = prob.baseline(&PAPER_HORIZONTAL).value?.value;
 
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let write = |name: &str, text: &str| {
         let p = dir.join(name);
-        std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))
+        std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))?;
+        super::report::wrote(&p);
+        Ok::<(), String>(())
     };
     let p: Vec<f64> = found.parameters.iter().map(|(_, v)| *v).collect();
     let rows = prob.par.rows(&p);
@@ -493,13 +507,25 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
     }
     write("best_run.csv", &csv)?;
     plot::paper_figure(&best.rows, &best.summary.flights, prob.base.params.r, &svg)?;
-    if !best.summary.flights.is_empty() {
+    super::report::wrote(&svg);
+    if best.summary.flights.is_empty() {
+        super::report::remove_stale(
+            &jumps_path(&svg),
+            "an earlier run's: this best run has no flight",
+        )?;
+    } else {
         plot::jumps_figure(
             &best.rows,
             &best.summary.flights,
             prob.base.params.r,
             &jumps_path(&svg),
         )?;
+        super::report::wrote(&jumps_path(&svg));
+    }
+    // The other format's figures of an earlier run are not this run's.
+    let other = dir.join(format!("best.{}", if ext == "png" { "svg" } else { "png" }));
+    for f in [other.clone(), jumps_path(&other)] {
+        super::report::remove_stale(&f, "an earlier run's, in the other format")?;
     }
     write(
         "best.html",
@@ -531,14 +557,12 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
         "summary.json",
         &(serde_json::to_string_pretty(&summary).expect("serializes") + "\n"),
     )?;
-    let mut err = std::io::stderr();
     let bl = |v: Option<f64>| {
         v.map_or("none (no such flight)".into(), |v| {
             format!("{v:.4} body lengths")
         })
     };
-    let _ = writeln!(
-        err,
+    super::report::say(&format!(
         "{}: {} (paper's vertical jump under the same limits: {}) after {} runs; {}",
         prob.objective.name(),
         bl(found.value),
@@ -550,19 +574,14 @@ pub fn optimize(args: &OptimizeArgs) -> Result<(), String> {
             .map(|(n, v)| format!("{n} = {v:.4}"))
             .collect::<Vec<_>>()
             .join(", ")
-    );
+    ));
     if found.start_kept {
-        let _ = writeln!(
-            err,
+        super::report::say(&format!(
             "the search found nothing better than its starting point (score {}): that is the result",
             found.start_score
-        );
+        ));
     }
-    let _ = writeln!(
-        err,
-        "{}",
-        super::simulate::flights_table(&best.summary.flights)
-    );
+    super::report::say(&super::simulate::flights_table(&best.summary.flights));
     if let Some(sig) = interrupt.signal() {
         super::interrupt::exit(
             sig,

@@ -2,33 +2,47 @@
 //! writes several files (a sweep's CSV and plot, `optimize`'s out-dir)
 //! either writes them all or, when one path is unusable, none, instead of
 //! failing half-way after minutes of runs.
+//!
+//! A directory is made only when the command is asked for one
+//! (`optimize --out-dir`, [`make_out_dir`]), and then said; a file whose
+//! directory does not exist is refused, as `cp` and a shell's `>` refuse
+//! it, rather than the directory made silently.
 
 use std::fs::OpenOptions;
 use std::path::{Path, PathBuf};
 
 /// Checks that each `(argument, path)` can be written, before anything
-/// is: no two are the same file (see [`check_distinct`]), missing parent
-/// directories are created (as the writes would
-/// create them), a directory or a path under a regular file is refused,
-/// an existing file is opened for writing without truncating it, and a new
-/// one is created and removed again. On a refusal the directories this
-/// made are removed again, so a refused command leaves nothing behind.
+/// is: no two are the same file (see [`check_distinct`]), a missing
+/// parent directory, a directory or a path under a regular file is
+/// refused, an existing file is opened for writing without truncating it,
+/// and a new one is created and removed again. Nothing is left behind.
 /// The error names the argument and the path.
-pub fn check_writable(paths: &[(&str, &Path)]) -> Result<Made, String> {
+pub fn check_writable(paths: &[(&str, &Path)]) -> Result<(), String> {
     check_distinct(paths)?;
-    let mut made = Made(Vec::new());
-    match paths.iter().try_for_each(|&(arg, p)| {
-        probe(p, &mut made.0).map_err(|e| format!("{arg} {}: {e}", p.display()))
-    }) {
-        Ok(()) => Ok(made),
-        Err(e) => {
-            made.undo();
-            Err(e)
-        }
-    }
+    paths
+        .iter()
+        .try_for_each(|&(arg, p)| probe(p).map_err(|e| format!("{arg} {}: {e}", p.display())))
 }
 
-/// The directories [`check_writable`] made, to remove again if the work
+/// Makes the directory `dir` that the command was asked to write into
+/// (`arg`, e.g. `--out-dir`), with its missing parents, and says so; the
+/// [`Made`] removes them again if the work fails before writing there.
+pub fn make_out_dir(arg: &str, dir: &Path) -> Result<Made, String> {
+    let mut made = Made(Vec::new());
+    match std::fs::metadata(dir) {
+        Ok(md) if md.is_dir() => return Ok(made),
+        Ok(_) => return Err(format!("{arg} {}: not a directory", dir.display())),
+        Err(_) => {}
+    }
+    if let Err(e) = create_dirs(dir, &mut made.0) {
+        made.undo();
+        return Err(format!("{arg} {}: {e}", dir.display()));
+    }
+    super::report::made_dir(dir);
+    Ok(made)
+}
+
+/// The directories [`make_out_dir`] made, to remove again if the work
 /// fails before writing into them.
 #[derive(Debug)]
 #[must_use]
@@ -112,9 +126,19 @@ fn identity(p: &Path) -> Option<Identity> {
     ))
 }
 
-fn probe(p: &Path, made: &mut Vec<PathBuf>) -> Result<(), String> {
+fn probe(p: &Path) -> Result<(), String> {
     if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-        create_dirs(dir, made)?;
+        match std::fs::metadata(dir) {
+            Ok(md) if md.is_dir() => {}
+            Ok(_) => return Err(format!("{} is not a directory", dir.display())),
+            Err(_) => {
+                return Err(format!(
+                    "the directory {} does not exist (make it first: mkdir -p {})",
+                    dir.display(),
+                    dir.display()
+                ))
+            }
+        }
     }
     match std::fs::metadata(p) {
         Ok(md) if md.is_dir() => Err("is a directory".into()),
@@ -169,23 +193,39 @@ mod tests {
         let d = std::env::temp_dir().join(format!("wb-outputs-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(d.join("taken")).unwrap();
-        let ok = d.join("new").join("deeper").join("a.csv");
+        let ok = d.join("a.csv");
         let bad = d.join("taken");
         let e = check_writable(&[("--out", &ok), ("--plot", &bad)]).unwrap_err();
         assert!(
             e.contains("--plot") && e.contains(&bad.display().to_string()),
             "{e}"
         );
-        assert!(!d.join("new").exists(), "the directories it made are gone");
-        let made = check_writable(&[("--out", &ok)]).unwrap();
-        assert!(ok.parent().unwrap().is_dir() && !ok.exists());
+        assert!(!ok.exists());
+        // An existing file is kept as it is.
+        check_writable(&[("--out", &ok)]).unwrap();
+        std::fs::write(&ok, "keep").unwrap();
+        check_writable(&[("--out", &ok)]).unwrap();
+        assert_eq!(std::fs::read_to_string(&ok).unwrap(), "keep");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// Issue 17: a missing directory was made silently (`--out a/b/c.csv`
+    /// left a/b behind); now it is refused, naming it, and nothing is made.
+    #[test]
+    fn a_missing_directory_is_refused_not_made() {
+        let d = std::env::temp_dir().join(format!("wb-outputs-dir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let deep = d.join("new").join("deeper").join("a.csv");
+        let e = check_writable(&[("--out", &deep)]).unwrap_err();
+        assert!(e.contains("does not exist") && e.contains("deeper"), "{e}");
+        assert!(!d.join("new").exists(), "no directory made");
+        // Asked for (`--out-dir`): made, and undone on a failure.
+        let out = d.join("new").join("deeper");
+        let made = make_out_dir("--out-dir", &out).unwrap();
+        assert!(out.is_dir());
         made.undo();
         assert!(!d.join("new").exists());
-        // An existing file is kept as it is.
-        let _ = check_writable(&[("--out", &ok)]).unwrap();
-        std::fs::write(&ok, "keep").unwrap();
-        let _ = check_writable(&[("--out", &ok)]).unwrap();
-        assert_eq!(std::fs::read_to_string(&ok).unwrap(), "keep");
         let _ = std::fs::remove_dir_all(&d);
     }
 }

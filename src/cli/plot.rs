@@ -1,305 +1,272 @@
-//! The run as SVG figures.
+//! The run as figures (SVG or PNG, by the file name; see [`super::figure`]).
 //!
 //! - [`paper_figure`]: the panels of the paper's simulation figure, (a)
 //!   centre-of-mass and hoop-centre paths, (b) x(t), (c) y(t), (d) psi_dot
-//!   with its reference, (e) phi_dot, (f) tau and I_q, (g) lambda_2, over
+//!   with its reference, (e) phi_dot, (f) tau, (g) lambda_2, (h) I_q, over
 //!   the whole run. Rolling is drawn dashed, slipping dotted, flight solid
 //!   (the paper draws rolling dashed and flight solid); each flight is
-//!   shaded and numbered in the time panels.
-//! - [`jumps_figure`]: the same story zoomed on the flights (a 0.1 s
-//!   flight is a sliver on a run's whole time axis): heights and paths,
-//!   contact forces, the slip velocity, and the energy balance.
+//!   shaded and numbered above the time panels.
+//! - [`jumps_figure`]: the flights up close (a 0.1 s flight is a sliver on
+//!   a run's whole time axis): the first jump alone, where the model's
+//!   slip and lift-off happen, then every flight's heights, the pendulum
+//!   rate, the contact forces, the slip velocity and the energy balance.
 
+use super::figure::{self, Band, Figure, Line, Panel, BLUE_, GREY, PURPLE, VERMILION};
 use super::run::{Flight, Row};
-use crate::sim::{Outputs, Phase};
+use crate::sim::Outputs;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
 type Getter = fn(&Outputs) -> f64;
 
-struct Panel {
-    title: &'static str,
-    x_label: &'static str,
-    y_label: &'static str,
-    series: Vec<(&'static str, Getter, Getter, RGBColor)>,
-    /// A time axis: shade the flights.
-    timed: bool,
+/// A curve over the rows, with the rows' phases (its line style).
+fn line(rows: &[&Outputs], name: &str, colour: RGBColor, x: Getter, y: Getter) -> Line {
+    Line {
+        name: name.to_string(),
+        colour,
+        points: rows.iter().map(|o| (x(o), y(o))).collect(),
+        phases: Some(rows.iter().map(|o| o.phase).collect()),
+        markers: false,
+    }
 }
 
 fn t(o: &Outputs) -> f64 {
     o.time
 }
 
-fn panel(
-    title: &'static str,
-    y_label: &'static str,
-    series: Vec<(&'static str, Getter, RGBColor)>,
+fn timed(
+    rows: &[&Outputs],
+    title: &str,
+    y_label: &str,
+    curves: &[(&str, Getter, RGBColor)],
 ) -> Panel {
-    Panel {
+    Panel::new(
         title,
-        x_label: "t (s)",
+        "t (s)",
         y_label,
-        series: series
-            .into_iter()
-            .map(|(n, g, c)| (n, t as Getter, g, c))
+        curves
+            .iter()
+            .map(|&(n, g, c)| line(rows, n, c, t, g))
             .collect(),
-        timed: true,
+    )
+}
+
+fn paths(rows: &[&Outputs], title: &str) -> Panel {
+    Panel::new(
+        title,
+        "x (m)",
+        "y (m)",
+        vec![
+            line(rows, "centre of mass", BLUE_, |o| o.x_com, |o| o.y_com),
+            line(rows, "hoop centre", VERMILION, |o| o.x, |o| o.y),
+        ],
+    )
+}
+
+fn bands(flights: &[Flight]) -> Vec<Band> {
+    flights
+        .iter()
+        .enumerate()
+        .map(|(i, f)| Band {
+            number: i + 1,
+            from: f.liftoff_time,
+            to: f.landing_time,
+        })
+        .collect()
+}
+
+/// Panels in a grid under a title.
+struct Grid {
+    title: String,
+    panels: Vec<Panel>,
+    cols: usize,
+}
+
+impl Figure for Grid {
+    fn size(&self) -> (u32, u32) {
+        let rows = self.panels.len().div_ceil(self.cols) as u32;
+        (600 * self.cols as u32, figure::TITLE_HEIGHT + 390 * rows)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        figure::title(root, &self.title)?;
+        let rows = self.panels.len().div_ceil(self.cols);
+        let cells = figure::cells(root, rows, self.cols);
+        for (p, area) in self.panels.iter().zip(cells.iter()) {
+            figure::draw_panel(root, area, p)?;
+        }
+        Ok(())
     }
 }
 
-fn paths_panel(title: &'static str) -> Panel {
-    Panel {
-        title,
-        x_label: "x (m)",
-        y_label: "y (m)",
-        series: vec![
-            ("centre of mass", |o| o.x_com, |o| o.y_com, BLUE),
-            ("hoop centre", |o| o.x, |o| o.y, RED),
-        ],
-        timed: false,
-    }
-}
+const PSI_DOT: [(&str, Getter, RGBColor); 2] = [
+    ("psi_dot_ref", |o| o.psi_dot_target, GREY),
+    ("psi_dot", |o| o.psi_dot, BLUE_),
+];
+
+const FORCES: [(&str, Getter, RGBColor); 2] = [
+    ("lambda_2 (normal)", |o| o.lambda_2, BLUE_),
+    (
+        "lambda_1 (friction, the paper's sign)",
+        |o| o.lambda_1,
+        VERMILION,
+    ),
+];
 
 pub fn paper_figure(rows: &[Row], flights: &[Flight], r: f64, path: &Path) -> Result<(), String> {
     let rows: Vec<&Outputs> = rows.iter().map(|r| &r.outputs).collect();
     if rows.len() < 2 {
         return Err(format!(
-            "plot {}: nothing to plot (fewer than two rows)",
+            "--plot {}: nothing to plot (fewer than two rows)",
             path.display()
         ));
     }
-    let panels = [
-        paths_panel("(a) paths"),
-        panel(
+    let mut panels = vec![
+        paths(&rows, "(a) paths"),
+        timed(
+            &rows,
             "(b) x(t)",
             "x (m)",
-            vec![("x_com", |o| o.x_com, BLUE), ("x", |o| o.x, RED)],
+            &[("x_com", |o| o.x_com, BLUE_), ("x", |o| o.x, VERMILION)],
         ),
-        panel(
+        timed(
+            &rows,
             "(c) y(t)",
             "y (m)",
-            vec![("y_com", |o| o.y_com, BLUE), ("y", |o| o.y, RED)],
+            &[("y_com", |o| o.y_com, BLUE_), ("y", |o| o.y, VERMILION)],
         ),
-        panel(
+        timed(
+            &rows,
             "(d) relative pendulum rate",
             "psi_dot (rad/s)",
-            vec![
-                ("psi_dot_ref", |o| o.psi_dot_target, BLACK),
-                ("psi_dot", |o| o.psi_dot, BLUE),
-            ],
+            &PSI_DOT,
         ),
-        panel(
+        timed(
+            &rows,
             "(e) wheel rate",
             "phi_dot (rad/s)",
-            vec![("phi_dot", |o| o.phi_dot, BLUE)],
+            &[("phi_dot", |o| o.phi_dot, BLUE_)],
         ),
-        panel(
+        timed(
+            &rows,
             "(f) motor torque",
             "tau (N m)",
-            vec![("tau", |o| o.tau, BLUE)],
+            &[("tau", |o| o.tau, BLUE_)],
         ),
-        panel(
+        timed(
+            &rows,
             "(g) normal reaction",
             "lambda_2 (N)",
-            vec![("lambda_2", |o| o.lambda_2, BLUE)],
+            &[("lambda_2", |o| o.lambda_2, BLUE_)],
         ),
-        panel(
-            "(f') motor current",
+        timed(
+            &rows,
+            "(h) motor current",
             "I_q (A)",
-            vec![("I_q", |o| o.i_q, RED)],
+            &[("I_q", |o| o.i_q, VERMILION)],
         ),
     ];
-    let title = format!(
-        "wheelbot: hoop radius {r} m; dashed = rolling, dotted = slipping, solid = flight; {} flight(s) shaded",
-        flights.len()
-    );
-    draw(&rows, flights, &panels, (4, 2), &title, None, path)
+    for p in panels.iter_mut().skip(1) {
+        p.bands = bands(flights);
+    }
+    let fig = Grid {
+        title: format!(
+            "wheelbot, hoop radius {r} m: dashed rolling, dotted slipping, solid flight; {} flight(s) shaded",
+            flights.len()
+        ),
+        panels,
+        cols: 2,
+    };
+    figure::render(&fig, "--plot", path)
 }
 
-/// The flights up close: from just before the first lift-off to the end.
+/// The flights up close: the first jump alone, then from just before the
+/// first lift-off to the end.
 pub fn jumps_figure(rows: &[Row], flights: &[Flight], r: f64, path: &Path) -> Result<(), String> {
     let rows: Vec<&Outputs> = rows.iter().map(|r| &r.outputs).collect();
     let Some(first) = flights.first() else {
-        return Err(format!("plot {}: no flight to plot", path.display()));
+        return Err(format!("--plot {}: no flight to plot", path.display()));
     };
     let t_end = rows.last().map_or(first.liftoff_time, |o| o.time);
     let t0 = (first.liftoff_time - 0.05 * (t_end - first.liftoff_time).max(0.2)).max(0.0);
-    let panels = [
-        paths_panel("(a) paths in the jumps"),
-        panel(
-            "(b) heights",
-            "y (m)",
-            vec![("y_com", |o| o.y_com, BLUE), ("y", |o| o.y, RED)],
-        ),
-        panel(
-            "(c) relative pendulum rate",
-            "psi_dot (rad/s)",
-            vec![
-                ("psi_dot_ref", |o| o.psi_dot_target, BLACK),
-                ("psi_dot", |o| o.psi_dot, BLUE),
-            ],
-        ),
-        panel(
-            "(d) contact forces",
-            "N",
-            vec![
-                ("lambda_2 (normal)", |o| o.lambda_2, BLUE),
-                ("lambda_1 (friction, paper's sign)", |o| o.lambda_1, RED),
-            ],
-        ),
-        panel(
-            "(e) contact-point slip velocity",
-            "v_slip (m/s)",
-            vec![("v_slip", |o| o.v_slip, BLUE)],
-        ),
-        panel(
-            "(f) energy balance",
-            "J",
-            vec![
-                ("energy", |o| o.energy, BLUE),
-                ("motor_work", |o| o.motor_work, BLACK),
-                ("friction_loss", |o| o.friction_loss, RED),
-                ("impact_loss", |o| o.impact_loss, MAGENTA),
-            ],
-        ),
-    ];
-    let title = format!(
-        "wheelbot jumps: {} flight(s), highest apex {:.3} body lengths (2R = {:.3} m)",
-        flights.len(),
-        flights
-            .iter()
-            .map(|f| f.apex_body_lengths)
-            .fold(f64::NEG_INFINITY, f64::max),
-        2.0 * r
-    );
-    draw(&rows, flights, &panels, (3, 2), &title, Some(t0), path)
-}
-
-fn draw(
-    rows: &[&Outputs],
-    flights: &[Flight],
-    panels: &[Panel],
-    grid: (usize, usize),
-    title: &str,
-    from: Option<f64>,
-    path: &Path,
-) -> Result<(), String> {
-    let shown: Vec<&Outputs> = match from {
-        Some(t0) => rows.iter().copied().filter(|o| o.time >= t0).collect(),
-        None => rows.to_vec(),
-    };
+    let shown: Vec<&Outputs> = rows.iter().copied().filter(|o| o.time >= t0).collect();
     if shown.len() < 2 {
         return Err(format!(
-            "plot {}: nothing to plot (fewer than two rows)",
+            "--plot {}: nothing to plot (fewer than two rows)",
             path.display()
         ));
     }
-    let height = 375 * grid.0 as u32;
-    let root = SVGBackend::new(path, (1200, height)).into_drawing_area();
-    let e = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
-    root.fill(&WHITE).map_err(|x| e(&x))?;
-    let root = root.titled(title, ("sans-serif", 20)).map_err(|x| e(&x))?;
-    let cells = root.split_evenly(grid);
-    for (p, area) in panels.iter().zip(cells.iter()) {
-        draw_panel(p, &shown, flights, area).map_err(|x| e(&x))?;
-    }
-    root.present().map_err(|x| e(&x))?;
-    Ok(())
-}
-
-fn bounds(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
-    let pad = ((hi - lo) * 0.05).max(1e-9);
-    (lo - pad, hi + pad)
-}
-
-fn draw_panel<DB: DrawingBackend>(
-    p: &Panel,
-    rows: &[&Outputs],
-    flights: &[Flight],
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let (x0, x1) = bounds(
-        p.series
-            .iter()
-            .flat_map(|s| rows.iter().map(move |o| (s.1)(o))),
+    // The first jump with as much time around it as it lasts (at least
+    // 20 ms): the slip before lift-off and the landing's impact show.
+    let land = first.landing_time.unwrap_or(t_end);
+    let d = (land - first.liftoff_time).max(0.02);
+    let zoom = (
+        (first.liftoff_time - 0.5 * d).max(rows[0].time),
+        (land + 0.5 * d).min(t_end),
     );
-    let (y0, y1) = bounds(
-        p.series
-            .iter()
-            .flat_map(|s| rows.iter().map(move |o| (s.2)(o))),
-    );
-    let mut chart = ChartBuilder::on(area)
-        .caption(p.title, ("sans-serif", 18))
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .x_desc(p.x_label)
-        .y_desc(p.y_label)
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
-    if p.timed {
-        // Each flight shaded, numbered at its top.
-        for (i, f) in flights.iter().enumerate() {
-            let a = f.liftoff_time.max(x0);
-            let b = f.landing_time.unwrap_or(x1).min(x1);
-            if b <= a {
-                continue;
-            }
-            chart.draw_series(std::iter::once(Rectangle::new(
-                [(a, y0), (b, y1)],
-                RGBColor(255, 200, 120).mix(0.35).filled(),
-            )))?;
-            chart.draw_series(std::iter::once(Text::new(
-                format!("{}", i + 1),
-                (a, y1 - 0.04 * (y1 - y0)),
-                ("sans-serif", 13),
-            )))?;
-        }
+    let all = bands(flights);
+    let mut panels = vec![
+        paths(&shown, "(a) paths in the jumps"),
+        timed(
+            &rows,
+            "(b) the first jump: heights",
+            "y (m)",
+            &[("y_com", |o| o.y_com, BLUE_), ("y", |o| o.y, VERMILION)],
+        ),
+        timed(&rows, "(c) the first jump: contact forces", "N", &FORCES),
+        timed(
+            &shown,
+            "(d) every flight: heights",
+            "y (m)",
+            &[("y_com", |o| o.y_com, BLUE_), ("y", |o| o.y, VERMILION)],
+        ),
+        timed(
+            &shown,
+            "(e) relative pendulum rate",
+            "psi_dot (rad/s)",
+            &PSI_DOT,
+        ),
+        timed(&shown, "(f) contact forces", "N", &FORCES),
+        timed(
+            &shown,
+            "(g) contact-point slip velocity",
+            "v_slip (m/s)",
+            &[("v_slip", |o| o.v_slip, BLUE_)],
+        ),
+        timed(
+            &shown,
+            "(h) energy balance",
+            "J",
+            &[
+                ("energy", |o| o.energy, BLUE_),
+                ("motor_work", |o| o.motor_work, GREY),
+                ("friction_loss", |o| o.friction_loss, VERMILION),
+                ("impact_loss", |o| o.impact_loss, PURPLE),
+            ],
+        ),
+    ];
+    for p in panels.iter_mut().skip(1).take(2) {
+        p.x_range = Some(zoom);
+        p.bands = all.clone();
     }
-    for &(name, fx, fy, color) in &p.series {
-        // Split into runs of one phase: dashed while rolling, dotted while
-        // slipping, solid in flight.
-        let mut start = 0;
-        let mut labelled = false;
-        while start < rows.len() {
-            let phase = rows[start].phase;
-            let mut end = start + 1;
-            while end < rows.len() && rows[end].phase == phase {
-                end += 1;
-            }
-            // Overlap by one point so the runs join up.
-            let pts: Vec<(f64, f64)> = rows[start..(end + 1).min(rows.len())]
+    for p in panels.iter_mut().skip(3) {
+        p.bands = all.clone();
+    }
+    let fig = Grid {
+        title: format!(
+            "wheelbot jumps: {} flight(s), highest apex {:.3} body lengths (2R = {:.3} m)",
+            flights.len(),
+            flights
                 .iter()
-                .map(|o| (fx(o), fy(o)))
-                .collect();
-            let style = color.stroke_width(2);
-            let drawn = match phase {
-                Phase::Flight => chart.draw_series(LineSeries::new(pts, style))?,
-                Phase::Rolling => chart.draw_series(DashedLineSeries::new(pts, 6, 4, style))?,
-                Phase::Slipping => chart.draw_series(DashedLineSeries::new(pts, 2, 3, style))?,
-            };
-            if !labelled {
-                drawn.label(name).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
-                labelled = true;
-            }
-            start = end;
-        }
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()?;
-    Ok(())
+                .map(|f| f.apex_body_lengths)
+                .fold(f64::NEG_INFINITY, f64::max),
+            2.0 * r
+        ),
+        panels,
+        cols: 2,
+    };
+    figure::render(&fig, "--plot", path)
 }
 
 #[cfg(test)]

@@ -1,11 +1,10 @@
 //! `wheelbot simulate`: run a reference profile, write CSV, SVG and summary.
 
-use super::{animate, outputs, plot, run};
+use super::{animate, outputs, plot, report, run};
 use crate::control::{ControlMode, Profile, Reference, Table};
 use crate::physics::Params;
 use crate::sim::{Config, ContactModel};
 use clap::{Args, ValueEnum};
-use std::io::Write;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -39,11 +38,12 @@ pub struct SimulateArgs {
     /// is --reference or --reference-file.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
-    /// CSV of every output at the output interval, plus exact event rows.
-    #[arg(long, default_value = "run.csv")]
-    pub out: PathBuf,
-    /// SVG plot with the panels of the paper's simulation figure, and next
-    /// to it `<name>_jumps.svg`, zoomed on the flights.
+    /// CSV of every output at the output interval, plus exact event rows;
+    /// `-` for standard output. None: no CSV.
+    #[arg(long, value_name = "FILE|-")]
+    pub out: Option<PathBuf>,
+    /// A figure (.png or .svg) with the panels of the paper's simulation
+    /// figure, and next to it `<name>_jumps.<ext>`, zoomed on the flights.
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Summary JSON; `-` for standard output.
@@ -272,17 +272,24 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
         ));
     }
     // Every output path before the run: all are written or none.
+    let out = args.out.as_deref().filter(|p| p.as_os_str() != "-");
+    let csv_to_stdout = args.out.is_some() && out.is_none();
+    if csv_to_stdout && args.summary_json.as_deref() == Some("-") {
+        return Err(
+            "--out - and --summary-json -: only one of them can go to standard output".into(),
+        );
+    }
     let jumps = args.plot.as_deref().map(jumps_path);
     let summary = match args.summary_json.as_deref() {
         Some("-") | None => None,
         Some(f) => Some(PathBuf::from(f)),
     };
-    let mut outs = vec![("--out", args.out.as_path())];
+    let mut outs: Vec<(&str, &std::path::Path)> = out.iter().map(|p| ("--out", *p)).collect();
     outs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
     outs.extend(
         jumps
             .as_deref()
-            .map(|p| ("--plot (its <name>_jumps.svg)", p)),
+            .map(|p| ("--plot (its <name>_jumps figure)", p)),
     );
     outs.extend(args.animate.as_deref().map(|p| ("--animate", p)));
     outs.extend(summary.as_deref().map(|p| ("--summary-json", p)));
@@ -292,55 +299,27 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
         all.extend(outs.iter().copied());
         outputs::check_distinct(&all)?;
     }
-    let made = outputs::check_writable(&outs)?;
+    outputs::check_writable(&outs)?;
+    if let Some(p) = args.plot.as_deref() {
+        super::figure::format_of("--plot", p)?;
+    }
     let r = cfg.params.r;
     let params = cfg.params;
-    let result = match run::run(cfg, args.dt, args.t_end) {
-        Ok(r) => r,
-        Err(e) => {
-            made.undo();
-            return Err(e.to_string());
-        }
-    };
-    let io = |p: &std::path::Path, e: std::io::Error| format!("{}: {e}", p.display());
-
-    let mut csv = String::with_capacity(result.rows.len() * 400);
-    csv.push_str(&run::csv_header());
-    csv.push('\n');
-    for row in &result.rows {
-        csv.push_str(&run::csv_line(row));
-        csv.push('\n');
-    }
-    create_parent(&args.out)?;
-    std::fs::write(&args.out, csv).map_err(|e| io(&args.out, e))?;
-
-    if let Some(p) = &args.plot {
-        create_parent(p)?;
-        plot::paper_figure(&result.rows, &result.summary.flights, r, p)?;
-        if !result.summary.flights.is_empty() {
-            plot::jumps_figure(&result.rows, &result.summary.flights, r, &jumps_path(p))?;
-        }
-    }
-    if let Some(p) = &args.animate {
-        create_parent(p)?;
-        let page = animate::html(&result.rows, &params, args.animate_speed);
-        std::fs::write(p, page).map_err(|e| io(p, e))?;
-    }
-    let json = serde_json::to_string_pretty(&result.summary).expect("summary serializes");
-    match args.summary_json.as_deref() {
-        Some("-") => super::to_stdout("the summary", &(json + "\n")),
-        Some(f) => {
-            let p = PathBuf::from(f);
-            create_parent(&p)?;
-            std::fs::write(&p, json + "\n").map_err(|e| io(&p, e))?;
-        }
-        None => {}
-    }
+    let started = std::time::Instant::now();
+    let result = run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string())?;
+    report::detail(&format!(
+        "{} rows to {:.6} s in {:.3} s: {} steps accepted, {} rejected, {} right-hand sides",
+        result.rows.len(),
+        result.summary.end_time,
+        started.elapsed().as_secs_f64(),
+        result.summary.steps_accepted,
+        result.summary.steps_rejected,
+        result.summary.rhs_evals
+    ));
+    // The run's figures first, then each file as it is written.
     let s = &result.summary;
     let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.6}"));
-    let mut err = std::io::stderr();
-    let _ = writeln!(
-        err,
+    report::say(&format!(
         "lift-off {} s, landing {} s at x = {} m, apex {} m ({} body lengths), end {:.6} s",
         fmt(s.liftoff_time),
         fmt(s.landing_time),
@@ -348,9 +327,55 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
         fmt(s.apex_y),
         fmt(s.apex_body_lengths),
         s.end_time
-    );
-    if s.flights.len() > 1 || cfg_is_full(&result) {
-        let _ = writeln!(err, "{}", flights_table(&s.flights));
+    ));
+    if s.flights.len() > 1 || cfg_is_full(&result) || report::level() >= 2 {
+        report::say(&flights_table(&s.flights));
+    }
+    let io = |p: &std::path::Path, e: std::io::Error| format!("{}: {e}", p.display());
+
+    if args.out.is_some() {
+        let mut csv = String::with_capacity(result.rows.len() * 400);
+        csv.push_str(&run::csv_header());
+        csv.push('\n');
+        for row in &result.rows {
+            csv.push_str(&run::csv_line(row));
+            csv.push('\n');
+        }
+        match out {
+            Some(p) => {
+                std::fs::write(p, csv).map_err(|e| io(p, e))?;
+                report::wrote(p);
+            }
+            None => super::to_stdout("the CSV", &csv),
+        }
+    }
+
+    if let Some(p) = &args.plot {
+        plot::paper_figure(&result.rows, &result.summary.flights, r, p)?;
+        report::wrote(p);
+        let jumps = jumps_path(p);
+        if result.summary.flights.is_empty() {
+            // An earlier run's zoom must not pass for this run's.
+            report::remove_stale(&jumps, "an earlier run's: this run has no flight")?;
+        } else {
+            plot::jumps_figure(&result.rows, &result.summary.flights, r, &jumps)?;
+            report::wrote(&jumps);
+        }
+    }
+    if let Some(p) = &args.animate {
+        let page = animate::html(&result.rows, &params, args.animate_speed);
+        std::fs::write(p, page).map_err(|e| io(p, e))?;
+        report::wrote(p);
+    }
+    let json = serde_json::to_string_pretty(&result.summary).expect("summary serializes");
+    match args.summary_json.as_deref() {
+        Some("-") => super::to_stdout("the summary", &(json + "\n")),
+        Some(f) => {
+            let p = PathBuf::from(f);
+            std::fs::write(&p, json + "\n").map_err(|e| io(&p, e))?;
+            report::wrote(&p);
+        }
+        None => {}
     }
     Ok(())
 }
@@ -359,10 +384,9 @@ fn cfg_is_full(r: &run::Run) -> bool {
     !r.summary.terminated
 }
 
-/// `run.svg` -> `run_jumps.svg`.
+/// `run.svg` -> `run_jumps.svg`, `run.png` -> `run_jumps.png`.
 pub fn jumps_path(p: &std::path::Path) -> PathBuf {
-    let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("run");
-    p.with_file_name(format!("{stem}_jumps.svg"))
+    super::figure::companion(p, "jumps")
 }
 
 /// The flights as a text table (body lengths are the hoop's diameter).
@@ -389,13 +413,4 @@ pub fn flights_table(flights: &[run::Flight]) -> String {
         );
     }
     t
-}
-
-fn create_parent(p: &std::path::Path) -> Result<(), String> {
-    match p.parent() {
-        Some(d) if !d.as_os_str().is_empty() => {
-            std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))
-        }
-        _ => Ok(()),
-    }
 }

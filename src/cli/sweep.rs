@@ -9,10 +9,8 @@ use super::simulate::{
 use crate::design::sweep::{figures, grid, latin_hypercube, Vary, FIGURES};
 use crate::sim::Config;
 use clap::Args;
-use plotters::prelude::*;
 use rayon::prelude::*;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {
@@ -42,10 +40,11 @@ pub struct SweepArgs {
     pub dt: f64,
     #[arg(long, default_value_t = 8.0)]
     pub t_end: f64,
-    #[arg(long, default_value = "sweep.csv")]
-    pub out: PathBuf,
-    /// SVG of `--figure`: over one parameter a line, over two a heat map
-    /// (grid) or coloured points (Latin hypercube).
+    /// The CSV of the runs, one row each; `-` or none: standard output.
+    #[arg(long, value_name = "FILE|-")]
+    pub out: Option<PathBuf>,
+    /// A figure of `--figure` (.png or .svg): over one parameter a line,
+    /// over two a heat map (grid) or coloured points (Latin hypercube).
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// The figure to plot (a column of the CSV).
@@ -306,6 +305,7 @@ pub fn csv(axes: &[Vary], rows: &Rows) -> String {
 pub const MAX_RUNS: usize = 1_000_000;
 
 pub fn sweep(args: &SweepArgs) -> Result<(), String> {
+    use super::report;
     let fig = FIGURES
         .iter()
         .position(|f| *f == args.figure)
@@ -318,16 +318,34 @@ pub fn sweep(args: &SweepArgs) -> Result<(), String> {
         ));
     }
     // Every output path before the first run: all are written or none.
-    let mut outs = vec![("--out", args.out.as_path())];
+    // No `--out` (or `-`): the CSV goes to standard output.
+    let out = args.out.as_deref().filter(|p| p.as_os_str() != "-");
+    let mut outs: Vec<(&str, &std::path::Path)> = out.iter().map(|p| ("--out", *p)).collect();
     outs.extend(args.plot.as_deref().map(|p| ("--plot", p)));
-    let _made = super::outputs::check_writable(&outs)?;
+    super::outputs::check_writable(&outs)?;
+    if let Some(p) = args.plot.as_deref() {
+        super::figure::format_of("--plot", p)?;
+    }
+    let bar = progress(plan.samples.len() as u64);
     // From here on a signal stops the sweep, which then writes the rows
     // finished and exits with 128 + the signal.
     let interrupt = super::interrupt::Interrupt::register()?;
-    let rows = run_plan_until(args, &plan, || interrupt.requested())?;
+    // The bar counts runs as they start (the stop check runs once before
+    // each): the last ones end a run's time after it fills.
+    let rows = run_plan_until(args, &plan, || {
+        bar.inc(1);
+        interrupt.requested()
+    })?;
+    bar.finish_and_clear();
     let axes = plan.axes;
-    std::fs::write(&args.out, csv(&axes, &rows))
-        .map_err(|e| format!("--out {}: {e}", args.out.display()))?;
+    let text = csv(&axes, &rows);
+    match out {
+        Some(p) => {
+            std::fs::write(p, text).map_err(|e| format!("--out {}: {e}", p.display()))?;
+            report::wrote(p);
+        }
+        None => super::to_stdout("the CSV", &text),
+    }
     if let Some(p) = &args.plot {
         let pts: Vec<(Vec<f64>, f64)> = rows
             .iter()
@@ -349,197 +367,47 @@ pub fn sweep(args: &SweepArgs) -> Result<(), String> {
             )),
         };
         if let Some(n) = &note {
-            let _ = writeln!(std::io::stderr(), "wheelbot: --plot {}: {n}", p.display());
+            report::say(&format!("wheelbot: --plot {}: {n}", p.display()));
         }
-        let note = note.as_deref();
-        match axes.len() {
-            1 => line_plot(&axes[0], &args.figure, &pts, note, p),
-            2 => map_plot(&axes, &args.figure, &pts, args.lhs.is_none(), note, p),
-            _ => Err("--plot: vary one or two parameters".into()),
-        }?;
+        let f = super::sweep_plot::SweepFigure {
+            axes: &axes,
+            figure: &args.figure,
+            points: &pts,
+            is_grid: args.lhs.is_none(),
+            note: note.as_deref(),
+        };
+        super::sweep_plot::plot(&f, p)?;
+        report::wrote(p);
     }
     let failed = rows.iter().filter(|(_, r)| r.is_err()).count();
+    let to = out.map_or("standard output".to_string(), |p| p.display().to_string());
     if let Some(sig) = interrupt.signal() {
         super::interrupt::exit(
             sig,
             &format!(
-                "{} of {} runs finished ({failed} failed) -> {}",
+                "{} of {} runs finished ({failed} failed) -> {to}",
                 rows.len(),
                 plan.samples.len(),
-                args.out.display()
             ),
         );
     }
-    let _ = writeln!(
-        std::io::stderr(),
-        "{} runs ({failed} failed) -> {}",
-        rows.len(),
-        args.out.display()
-    );
+    report::say(&format!("{} runs ({failed} failed) -> {to}", rows.len()));
     Ok(())
 }
 
-fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
-    if lo < hi {
-        (lo, hi)
-    } else {
-        // One value (or none): a unit span around it.
-        let c = if lo.is_finite() { lo } else { 0.0 };
-        (c - 0.5, c + 0.5)
+/// A progress bar on standard error when it is a terminal (and not
+/// `-q`), hidden otherwise: a log or a pipe gets no bar.
+pub fn progress(len: u64) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !(std::io::stderr().is_terminal() && super::report::progress_allowed()) {
+        return indicatif::ProgressBar::hidden();
     }
-}
-
-fn err(e: impl std::fmt::Display) -> String {
-    e.to_string()
-}
-
-/// The plot's errors, naming its file.
-fn line_plot(
-    axis: &Vary,
-    fig: &str,
-    pts: &[(Vec<f64>, f64)],
-    note: Option<&str>,
-    path: &Path,
-) -> Result<(), String> {
-    draw_line(axis, fig, pts, note, path).map_err(|e| format!("--plot {}: {e}", path.display()))
-}
-
-fn map_plot(
-    axes: &[Vary],
-    fig: &str,
-    pts: &[(Vec<f64>, f64)],
-    is_grid: bool,
-    note: Option<&str>,
-    path: &Path,
-) -> Result<(), String> {
-    draw_map(axes, fig, pts, is_grid, note, path)
-        .map_err(|e| format!("--plot {}: {e}", path.display()))
-}
-
-/// `note` in red across the middle of the chart's area.
-fn draw_note<DB: DrawingBackend>(
-    root: &DrawingArea<DB, plotters::coord::Shift>,
-    note: Option<&str>,
-) -> Result<(), String> {
-    let Some(n) = note else { return Ok(()) };
-    let (w, h) = root.dim_in_pixel();
-    let style =
-        ("sans-serif", 22)
-            .into_font()
-            .color(&RED)
-            .pos(plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Center,
-                plotters::style::text_anchor::VPos::Center,
-            ));
-    root.draw(&Text::new(
-        n.to_string(),
-        (w as i32 / 2, h as i32 / 2),
-        style,
-    ))
-    .map_err(err)
-}
-
-fn draw_line(
-    axis: &Vary,
-    fig: &str,
-    pts: &[(Vec<f64>, f64)],
-    note: Option<&str>,
-    path: &Path,
-) -> Result<(), String> {
-    let x = axis.name.as_str();
-    let root = SVGBackend::new(path, (800, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    // The varied range, whatever the rows hold.
-    let (x0, x1) = span([axis.lo, axis.hi].into_iter());
-    let (y0, y1) = span(pts.iter().map(|p| p.1));
-    let mut c = ChartBuilder::on(&root)
-        .caption(format!("{fig} over {x}"), ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    c.configure_mesh()
-        .x_desc(x)
-        .y_desc(fig)
-        .draw()
-        .map_err(err)?;
-    let mut s: Vec<(f64, f64)> = pts.iter().map(|p| (p.0[0], p.1)).collect();
-    s.sort_by(|a, b| a.0.total_cmp(&b.0));
-    c.draw_series(LineSeries::new(s.clone(), &BLUE))
-        .map_err(err)?;
-    c.draw_series(s.iter().map(|&p| Circle::new(p, 3, BLUE.filled())))
-        .map_err(err)?;
-    draw_note(&root, note)?;
-    root.present().map_err(err)
-}
-
-/// Blue (low) to yellow (high).
-fn colour(u: f64) -> RGBColor {
-    let u = u.clamp(0.0, 1.0);
-    let l = |a: f64, b: f64| (a + (b - a) * u) as u8;
-    RGBColor(l(40.0, 250.0), l(40.0, 220.0), l(140.0, 30.0))
-}
-
-fn draw_map(
-    axes: &[Vary],
-    fig: &str,
-    pts: &[(Vec<f64>, f64)],
-    is_grid: bool,
-    note: Option<&str>,
-    path: &Path,
-) -> Result<(), String> {
-    let root = SVGBackend::new(path, (900, 700)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let (v0, v1) = span(pts.iter().map(|p| p.1));
-    // Cells of a grid reach half a step either side of their point.
-    let half = |a: &Vary| match a.n {
-        Some(n) if n > 1 && is_grid => (a.hi - a.lo) / (n - 1) as f64 / 2.0,
-        _ => 0.0,
-    };
-    let (hx, hy) = (half(&axes[0]), half(&axes[1]));
-    let (x0, x1) = span([axes[0].lo - hx, axes[0].hi + hx].into_iter());
-    let (y0, y1) = span([axes[1].lo - hy, axes[1].hi + hy].into_iter());
-    let mut c = ChartBuilder::on(&root)
-        .caption(
-            if pts.is_empty() {
-                format!("{fig}: no values")
-            } else {
-                format!("{fig}: {v0:.4} (blue) to {v1:.4} (yellow)")
-            },
-            ("sans-serif", 20),
-        )
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    c.configure_mesh()
-        .x_desc(axes[0].name.as_str())
-        .y_desc(axes[1].name.as_str())
-        .draw()
-        .map_err(err)?;
-    let u = |v: f64| (v - v0) / (v1 - v0);
-    if is_grid {
-        c.draw_series(pts.iter().map(|(p, v)| {
-            Rectangle::new(
-                [(p[0] - hx, p[1] - hy), (p[0] + hx, p[1] + hy)],
-                colour(u(*v)).filled(),
-            )
-        }))
-        .map_err(err)?;
-    } else {
-        c.draw_series(
-            pts.iter()
-                .map(|(p, v)| Circle::new((p[0], p[1]), 6, colour(u(*v)).filled())),
-        )
-        .map_err(err)?;
-    }
-    draw_note(&root, note)?;
-    root.present().map_err(err)
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} run {pos}/{len} {elapsed} (eta {eta})")
+            .expect("a valid template"),
+    );
+    bar
 }
 
 #[cfg(test)]
@@ -559,9 +427,16 @@ mod tests {
             Vary::parse("mu=0.1:0.3:2").unwrap(),
             Vary::parse("e_n=0.2:0.4:2").unwrap(),
         ];
-        let e = line_plot(&axes[0], "apex", &pts, None, &p).unwrap_err();
-        assert!(e.contains(&name), "{e}");
-        let e = map_plot(&axes, "apex", &pts, true, None, &p).unwrap_err();
-        assert!(e.contains(&name), "{e}");
+        for (axes, grid) in [(&axes[..1], false), (&axes[..], true)] {
+            let f = super::super::sweep_plot::SweepFigure {
+                axes,
+                figure: "apex",
+                points: &pts,
+                is_grid: grid,
+                note: None,
+            };
+            let e = super::super::sweep_plot::plot(&f, &p).unwrap_err();
+            assert!(e.contains(&name), "{e}");
+        }
     }
 }

@@ -111,6 +111,18 @@ pub const PSI_DOT_REF_MAX: f64 = 1e5;
 /// huge file from filling memory (the table also travels in FMU states).
 pub const MAX_TABLE_BYTES: u64 = 8 << 20;
 
+/// Column names, not a row: two cells, each starting with a letter (or
+/// `_`) and neither parsing as a number (`inf` and `NaN` do).
+fn is_header(cols: &[&str]) -> bool {
+    cols.len() == 2
+        && cols.iter().all(|c| {
+            c.parse::<f64>().is_err()
+                && c.chars()
+                    .next()
+                    .is_some_and(|ch| ch.is_alphabetic() || ch == '_')
+        })
+}
+
 fn io_error(reason: String) -> TableError {
     TableError { line: 0, reason }
 }
@@ -192,8 +204,10 @@ impl Table {
 
     /// Parses CSV text: two numeric columns `time,psi_dot_ref`; blank lines
     /// and lines starting with `#` are skipped; the first other line may be
-    /// a header (two columns, not both numbers). Any other line that is not
-    /// two numbers is an error naming it.
+    /// a header: two names, each starting with a letter and neither a
+    /// number (`time,psi_dot_ref`). Any other line that is not two numbers
+    /// is an error naming it, the first included: a first row with a typo
+    /// (`0,2O`, `0.5.1,3`) is a bad row, not a header that drops it.
     pub fn parse_csv(text: &str) -> Result<Table, TableError> {
         let mut rows = Vec::new();
         let mut lines = Vec::new();
@@ -220,7 +234,7 @@ impl Table {
                         ),
                     })
                 }
-                Err(_) if may_be_header && cols.len() == 2 => {}
+                Err(_) if may_be_header && is_header(&cols) => {}
                 Err(_) => {
                     return Err(TableError {
                         line: i + 1,
@@ -338,6 +352,20 @@ mod tests {
         Table::parse_csv("# made by hand\n\ntime,psi_dot_ref\n0,0\n1,1\n").unwrap();
         let e = Table::parse_csv("0,0\n1,1\ntime,psi_dot_ref\n").unwrap_err();
         assert_eq!(e.line, 3, "{e}");
+        // Issue 17: a typo in the first data row made it a header, and the
+        // table silently lost its first row.
+        for bad in [
+            "0,2O\n1,1\n",
+            "0.5.1,3\n1,1\n",
+            "O.1,20\n1,1\n",
+            "0,x\n1,1\n",
+        ] {
+            let e = Table::parse_csv(bad).unwrap_err();
+            assert_eq!(e.line, 1, "{bad:?}: {e}");
+        }
+        let e = Table::parse_csv("# comment\n\n0,2O\n1,1\n").unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        Table::parse_csv("t (s),psi_dot_ref (rad/s)\n0,0\n1,1\n").unwrap();
         // Only a header: no rows, said as such.
         assert!(Table::parse_csv("time,psi_dot_ref\n")
             .unwrap_err()
