@@ -205,7 +205,13 @@ pub extern "C" fn fmi2SetupExperiment(
     with_instance(c, "fmi2SetupExperiment", allowed::INSTANTIATED, |inst| {
         let tol = (toleranceDefined != FMI2_FALSE).then_some(tolerance);
         let stop = (stopTimeDefined != FMI2_FALSE).then_some(stopTime);
-        match inst.model.setup_experiment(tol, startTime, stop)? {
+        let warning = inst.model.setup_experiment(tol, startTime, stop)?;
+        inst.logger.log(
+            fmi2Status::OK,
+            Category::All,
+            &format!("fmi2SetupExperiment: {}", inst.model.tolerance_note(tol)),
+        );
+        match warning {
             None => OK,
             Some(w) => {
                 inst.logger.log(
@@ -236,6 +242,19 @@ pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
 pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     with_instance(c, "fmi2ExitInitializationMode", allowed::INIT, |inst| {
         inst.model.exit_initialization_mode()?;
+        let (rtol, set) = inst.model.rtol();
+        inst.logger.log(
+            fmi2Status::OK,
+            Category::All,
+            &format!(
+                "fmi2ExitInitializationMode: integrating with rtol = {rtol:e}{}",
+                if set {
+                    " (set through fmi2SetReal)"
+                } else {
+                    ""
+                }
+            ),
+        );
         OK
     })
 }

@@ -556,6 +556,38 @@ impl Model {
         Ok(warning)
     }
 
+    /// Which tolerance the integrator takes and why, after
+    /// fmi2SetupExperiment with the master's `tolerance` (logged at
+    /// fmi2OK: masters pass very different ones, OMSimulator 1e-4 by
+    /// default, and the later bounces move with it).
+    pub fn tolerance_note(&self, tolerance: Option<f64>) -> String {
+        let default = wheelbot::sim::Config::default().rtol;
+        match tolerance {
+            _ if self.rtol_set => format!(
+                "rtol = {:e}, as set through fmi2SetReal (a value set explicitly wins over \
+                 the master's tolerance{})",
+                self.rtol,
+                tolerance.map_or(String::new(), |t| format!(" {t:e}"))
+            ),
+            None => format!(
+                "rtol = {:e}, the FMU's default: the master gave no tolerance \
+                 (toleranceDefined = false)",
+                self.rtol
+            ),
+            Some(t) => format!(
+                "rtol = {:e} from the master's tolerance {t:e} (toleranceDefined = true; the \
+                 FMU's default is {default:e}; set the parameter rtol to choose it yourself)",
+                self.rtol
+            ),
+        }
+    }
+
+    /// The tolerance the run integrates with (logged at
+    /// fmi2ExitInitializationMode).
+    pub fn rtol(&self) -> (f64, bool) {
+        (self.rtol, self.rtol_set)
+    }
+
     pub fn enter_initialization_mode(&mut self) {
         self.mode = Mode::InitializationMode;
     }
