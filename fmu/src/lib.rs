@@ -19,6 +19,7 @@ pub mod model_description;
 mod registry;
 pub mod state;
 pub mod variables;
+pub mod variables_page;
 
 /// Live instances and FMU states of this library, as `(instances,
 /// states)`: what a leak test counts (every fmi2Instantiate and state made

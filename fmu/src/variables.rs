@@ -2,7 +2,7 @@
 //! setters, modelDescription.xml and the HTML documentation are all derived
 //! from it, so they cannot drift apart.
 //!
-//! Names are a public interface (see shared/INTERFACE.md): add rows freely,
+//! Names are a public interface (docs/src/variables.md): add rows freely,
 //! rename none. Value references are written out rather than counted, so that
 //! a row added later leaves the others' references where they were; they are
 //! grouped by causality (parameters 0.., inputs 100.., outputs 200..).
@@ -255,7 +255,7 @@ use Variability as V;
 
 /// Every variable of the FMU, in modelDescription.xml order.
 pub const VARIABLES: &[Variable] = &[
-    // Physical parameters (wheelbot::physics::Params, defaults of MODEL.md).
+    // Physical parameters (wheelbot::physics::Params, defaults of docs/src/model.md).
     param(0, 0, "kg", "Hoop mass"),
     param(1, 1, "kg", "Pendulum point mass"),
     param(2, 2, "m", "Hoop radius"),

@@ -2,14 +2,16 @@
 //! the shared library cargo built next to this program.
 //!
 //! `-- --check` instead compares the checked-in
-//! `modelDescription/modelDescription.xml` with the generated one;
-//! `-- --update` rewrites it.
+//! `modelDescription/modelDescription.xml` and the manual's variable table
+//! `docs/src/variables.md` with the generated ones; `-- --update` rewrites
+//! them.
 
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use wheel_pendulum::model_description::{documentation_html, xml, MODEL_IDENTIFIER};
+use wheel_pendulum::variables_page;
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, ZipWriter};
 
@@ -19,6 +21,32 @@ fn checked_in() -> PathBuf {
         .join("..")
         .join("modelDescription")
         .join("modelDescription.xml")
+}
+
+/// docs/src/variables.md in the source tree.
+fn page() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("docs")
+        .join("src")
+        .join("variables.md")
+}
+
+/// The checked-in files generated from the variable table, and their
+/// contents as generated now.
+fn generated() -> [(PathBuf, String); 2] {
+    [
+        (checked_in(), xml().to_string()),
+        (page(), variables_page::markdown()),
+    ]
+}
+
+fn stale() -> Vec<PathBuf> {
+    generated()
+        .into_iter()
+        .filter(|(p, text)| fs::read_to_string(p).ok().as_deref() != Some(text))
+        .map(|(p, _)| p)
+        .collect()
 }
 
 fn pack(so: &Path, fmu: &Path) -> Result<(), String> {
@@ -77,19 +105,22 @@ fn run() -> Result<(), String> {
     let arg = std::env::args().nth(1);
     match arg.as_deref() {
         Some("--check") => {
-            let on_disk = fs::read_to_string(checked_in()).unwrap_or_default();
-            if on_disk != xml() {
+            if let Some(p) = stale().first() {
                 return Err(format!(
-                    "{} differs from the generated model description; run `cargo run -p fmu -- --update`",
-                    checked_in().display()
+                    "{} differs from the one generated from the variable table; run `cargo run -p fmu -- --update`",
+                    p.display()
                 ));
             }
-            println!("{} is up to date", checked_in().display());
+            for (p, _) in generated() {
+                println!("{} is up to date", p.display());
+            }
             return Ok(());
         }
         Some("--update") => {
-            fs::write(checked_in(), xml()).map_err(|e| e.to_string())?;
-            println!("wrote {}", checked_in().display());
+            for (p, text) in generated() {
+                fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))?;
+                println!("wrote {}", p.display());
+            }
             return Ok(());
         }
         Some(a) => {
@@ -110,10 +141,10 @@ fn run() -> Result<(), String> {
     fs::create_dir_all(&out_dir).map_err(|e| e.to_string())?;
     let fmu = out_dir.join(format!("{MODEL_IDENTIFIER}.fmu"));
     pack(&so, &fmu)?;
-    if fs::read_to_string(checked_in()).ok().as_deref() != Some(xml()) {
+    for p in stale() {
         eprintln!(
             "warning: {} differs from the generated one; run `cargo run -p fmu -- --update`",
-            checked_in().display()
+            p.display()
         );
     }
     println!("{}", fmu.display());
