@@ -1,5 +1,8 @@
-"""Simulate the paper's vertical jump with fmpy and draw the panels of the
-paper's simulation figure to a PNG.
+"""Simulate the paper's vertical jump with fmpy (the FMU's default
+experiment: the full contact model to 8 s, its repeated jumps included)
+and draw the panels of the paper's simulation figure to a PNG. Prints the
+first lift-off and landing (located inside a step, not on the grid), the
+number of lift-offs and the highest apex.
 
     cargo run --release -p fmu
     .venv/bin/python examples/fmpy_vertical_jump.py [--fmu PATH] [--out vertical_jump.png]
@@ -25,11 +28,15 @@ def main():
     ap.add_argument("--step", type=float, default=1e-3, help="communication step (s)")
     a = ap.parse_args()
 
-    out = ["x", "y", "x_com", "y_com", "psi_dot", "psi_dot_target", "phi_dot", "tau", "I_q", "lambda_2", "liftoff_time"]
+    out = ["x", "y", "x_com", "y_com", "psi_dot", "psi_dot_target", "phi_dot", "tau", "I_q", "lambda_2",
+           "liftoff_time", "landing_time", "jumps"]
     r = simulate_fmu(a.fmu, start_values={"reference": 1}, step_size=a.step, output_interval=a.step, output=out)
     t = r["time"]
-    lift = r["liftoff_time"][-1]  # located inside a step, not on the grid
+    # Located inside a step, not on the grid; -1 until they happen.
+    lift = r["liftoff_time"][-1]
+    land = r["landing_time"][-1]
     lift = lift if lift >= 0 else None
+    land = land if land >= 0 else None
 
     fig, ax = plt.subplots(4, 2, figsize=(11, 12), constrained_layout=True)
     panels = [
@@ -51,9 +58,14 @@ def main():
         axis.set(title=title, xlabel=xl, ylabel=yl)
         axis.grid(alpha=0.3)
         axis.legend(fontsize=8)
-    fig.suptitle(f"WheelPendulum vertical jump (fmpy, step {a.step:g} s); lift-off {lift:.6f} s, landing {t[-1]:.6f} s")
+    fmt = lambda v: "none" if v is None else f"{v:.6f} s"  # noqa: E731
+    fig.suptitle(f"WheelPendulum vertical jump (fmpy, step {a.step:g} s): first lift-off {fmt(lift)}, "
+                 f"first landing {fmt(land)}")
     fig.savefig(a.out, dpi=110)
-    print(f"wrote {a.out}: lift-off {lift:.9f} s, landing {t[-1]:.9f} s, apex y {r['y'].max():.6f} m")
+    body = 2 * 0.076  # the hoop's diameter (the default R)
+    print(f"wrote {a.out}: first lift-off {fmt(lift)}, first landing {fmt(land)}, "
+          f"{int(r['jumps'][-1])} lift-offs to {t[-1]:.3f} s, highest y {r['y'].max():.4f} m "
+          f"({r['y'].max() / body:.3f} body lengths)")
 
 
 if __name__ == "__main__":

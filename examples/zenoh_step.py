@@ -1,10 +1,13 @@
 """Step the WheelPendulum FMU through the Zenoh bridge from Python.
 
-    cargo run --release -- bridge &              # serves wheelbot/wheel on tcp/127.0.0.1:7447
+    target/release/wheelbot bridge &              # serves wheelbot/wheel on tcp/127.0.0.1:7447
     .venv/bin/python examples/zenoh_step.py [--connect tcp/127.0.0.1:7447] [--key wheelbot/wheel] [--csv out.csv]
 
-Sets `reference = 1` (the paper's vertical jump), steps 1 ms at a time until
-the FMU terminates at the landing, and prints the lift-off and landing.
+Sets `reference = 1` (the paper's vertical jump) and steps it `--step`
+(1 ms) at a time to 8 s, or to the first landing where the FMU ends the run
+(the paper's model, `contact_model = 0`), then prints the steps taken, the
+first lift-off and landing, the landings counted and the hoop's x at the
+end; `--csv` writes every step's outputs.
 """
 
 import argparse
@@ -77,8 +80,8 @@ def main():
         fmu = RemoteFmu(session, a.key)
         rows = vertical_jump(fmu, a.step)
     last = rows[-1]["outputs"]
-    print(f"{len(rows)} steps: lift-off at {last['liftoff_time']:.9f} s, first landing at "
-          f"{last['landing_time']:.9f} s, {last['landings']} landings, x = {last['x']:.4f} m")
+    print(f"{len(rows)} steps to {rows[-1]['time']:.3f} s: first lift-off at {last['liftoff_time']:.9f} s, "
+          f"first landing at {last['landing_time']:.9f} s, {last['landings']} landings, x = {last['x']:.4f} m")
     if a.csv:
         names = fmu.description["outputs"]
         with open(a.csv, "w", newline="") as f:
