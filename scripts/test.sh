@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Every test: formatting, lints, the Rust tests of the whole workspace and
-# the Python (fmpy) tests of the FMU. Works on a fresh machine with the Rust
-# toolchain and python3; the venv is made here.
+# Every test: formatting, lints, the Rust tests of the whole workspace, the
+# Python tests (the FMU with fmpy, the bridge, HIL, the README's quick
+# starts, the examples) and the manual (built with a pinned mdbook, its
+# links checked offline). Works on a fresh machine with the Rust toolchain
+# and python3; the venv and mdbook are made here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -12,6 +14,8 @@ fi
 export WHEELBOT_PYTHON="$PWD/.venv/bin/python"
 # The SocketCAN tests boot a User-Mode Linux kernel with vcan.
 scripts/uml-vcan-deps.sh
+# The manual's mdbook (once: about 2 minutes; then reused from target/tools).
+scripts/mdbook.sh --version
 
 cargo fmt --all --check
 cargo clippy --workspace --all-targets -- -D warnings

@@ -1,5 +1,5 @@
 //! wheelbot: the dynamics of a pendulum-driven rolling, jumping wheel robot
-//! (the hoop–pendulum model of the paper in `MODEL.md`), behind a stepping API
+//! (the hoop–pendulum model of the paper, docs/src/model.md), behind a stepping API
 //! shaped for co-simulation.
 //!
 //! Rooms: [`physics`] is the mechanics, [`control`] the torque and reference,

@@ -275,6 +275,6 @@ fn slip_start_liftoff_and_landing_agree_with_fixed_step_rk4() {
         assert_eq!(a.0, b.0, "stepper {ours:?}\nRK4 {rk:?}");
         assert!((a.1 - b.1).abs() < 1e-7, "{a:?} vs RK4 {b:?}");
     }
-    // With finite friction the wheel slips before it flies (MODEL.md).
+    // With finite friction the wheel slips before it flies (docs/src/model.md).
     assert!(first(&rk, EventKind::SlipStart) < first(&rk, EventKind::Liftoff));
 }

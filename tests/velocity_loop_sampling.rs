@@ -1,7 +1,7 @@
 //! `control_mode = 2`'s outputs are a function of time, not of how the
 //! caller steps to it (red team, issue 10). The driver's loop updates at
 //! every `k · 50 µs`; the convention (README, "The driver's velocity
-//! loop"; docs/sim-vs-hil.md) is that the update at `t = k · TS` takes
+//! loop"; docs/src/hil.md) is that the update at `t = k · TS` takes
 //! effect just after `t`, as in the firmware (whose interrupt computes the
 //! new current after the period starts) and as FMI's inputs need (an
 //! input set at `t` takes part in the update at `t`): the outputs at `t`

@@ -2,7 +2,7 @@
 //! `cargo run --release -p fmu`; see support::wheel_pendulum_fmu).
 //!
 //! The expectations come from the FMI 2.0 standard and the interface
-//! (shared/INTERFACE.md), not from recorded output: a restored state must
+//! (docs/src/variables.md), not from recorded output: a restored state must
 //! continue exactly like a run that was never interrupted (bit for bit,
 //! the FMU is deterministic), through slips, impacts and flights in the full
 //! contact model; instances must not share state; the paper's model ends

@@ -1,5 +1,5 @@
 //! The checked-in modelDescription.xml is the generated one, and the
-//! generated one says what the FMI 2.0 standard and INTERFACE.md require.
+//! generated one says what the FMI 2.0 standard and the manual (docs/src/variables.md) require.
 
 use quick_xml::events::Event;
 use quick_xml::{Reader, XmlVersion};

@@ -133,7 +133,7 @@ fn hil_vertical_jump_at_1_khz_follows_the_driver_loop_simulation() {
         .outputs
         .time;
     let lift = hil_lift.expect("the HIL run lifts off");
-    // The bound (docs/sim-vs-hil.md). The emulated driver runs the same
+    // The bound (docs/src/hil.md). The emulated driver runs the same
     // loop on the same model; what differs is timing and what is read:
     // - set-point: the host samples the reference at i h and holds it
     //   for the step; it reaches the driver's loop after the step's start

@@ -28,7 +28,7 @@ pub struct Flight {
     pub bounce: bool,
 }
 
-/// The figures of merit of a run (see `INTERFACE.md`).
+/// The figures of merit of a run (the summary JSON, docs/src/cli.md).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
     /// First lift-off (s), `null` if the robot never left the ground.

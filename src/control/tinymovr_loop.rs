@@ -1,6 +1,6 @@
 //! The Tinymovr R5.1's velocity mode, one 50 µs control period at a time,
 //! in the driver's own units (encoder ticks, ticks/s, A). What the firmware
-//! computes and in which order is in `docs/tinymovr-velocity-loop.md`; this
+//! computes and in which order is in `docs/src/model.md`; this
 //! is that cascade and nothing else: no CAN, no FMI, no time of its own.
 //! The simulation (`ControlMode::Velocity`) and the emulated driver
 //! (`wheelbot-hil`'s emulator) both call it, so they cannot drift apart.

@@ -1,4 +1,4 @@
-//! What a jump is worth: the figures of `INTERFACE.md`'s flights, in body
+//! What a jump is worth: the figures of the summary's flights (docs/src/cli.md), in body
 //! lengths (the hoop's diameter), and a cheap run that computes them and
 //! stops as soon as the objective is decided.
 

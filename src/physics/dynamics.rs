@@ -1,5 +1,5 @@
 //! Equations of motion of the hoop–pendulum system (paper, eqs. for the
-//! rolling and flight phases; restated in `MODEL.md`).
+//! rolling and flight phases; restated in docs/src/model.md).
 //!
 //! The state is one vector for every phase so that a phase change is a change
 //! of right-hand side, not of layout:
@@ -7,7 +7,7 @@
 //! is the motor work and `F = ∫ mu lambda_2 |v_c| dt` the work friction
 //! dissipates while the wheel slips, integrated with the motion so that the
 //! energy balance `T + V - W + F + (impact losses) = const` is a check on
-//! the integration itself. (See `docs/contact-model.md` for the derivation
+//! the integration itself. (See `docs/src/contact.md` for the derivation
 //! of the slip and impact equations.)
 
 use super::params::Params;
@@ -149,7 +149,7 @@ pub fn flight(p: &Params, s: &State, tau: f64) -> Accel {
 /// Accelerations of the free robot with a force `(f_t, f_n)` (horizontal,
 /// vertical) on the hoop at its contact point: the flight equations plus
 /// `Jᵀ F`, `J = [[-R, 0, 1, 0], [0, 0, 0, 1]]`. In closed form (the
-/// pendulum–hoop block solved by its Schur complement, `docs/contact-model.md`):
+/// pendulum–hoop block solved by its Schur complement, `docs/src/contact.md`):
 ///
 /// `phi'' = (−tau − R f_t) / I_o`,
 /// `theta'' = tau m / (m_o m_p l_p²) + (cos θ f_t − sin θ f_n) / (m_o l_p)`,

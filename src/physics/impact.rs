@@ -1,7 +1,7 @@
 //! The landing impact: an impulse at the hoop's contact point with Coulomb
 //! friction inside the impulse and Stronge's energetic restitution,
 //! integrated in the normal impulse (Routh's method). Derivation and
-//! checks: `docs/contact-model.md`.
+//! checks: `docs/src/contact.md`.
 //!
 //! During the impact the configuration is fixed, so the contact-point
 //! velocity `v = (v_t, v_n) = (x' − R phi', y')` responds linearly to the

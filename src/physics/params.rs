@@ -1,5 +1,5 @@
 //! Physical parameters of the wheel–pendulum robot, with the paper's defaults
-//! (see `MODEL.md`) and validation that names the offending field.
+//! (docs/src/model.md) and validation that names the offending field.
 
 use crate::control::tinymovr_loop::TICKS_PER_RAD;
 use serde::{Deserialize, Serialize};

@@ -2,7 +2,7 @@
 //! what happens at each switch: lift-off, landing (the paper's end of the
 //! run, or an impact with friction and restitution), the stick–slip
 //! transitions, and the controller's saturation. The equations are in
-//! `physics`; their derivation in `docs/contact-model.md`.
+//! `physics`; their derivation in `docs/src/contact.md`.
 
 use super::config::ContactModel;
 use super::events::{EventKind, StepError};

@@ -251,7 +251,7 @@ def discrete_law_liftoff(step):
     try:
         for i in range(round(6.0 / step)):
             t = i * step
-            # The paper's vertical jump (MODEL.md): -2t until 5 s, -40 until
+            # The paper's vertical jump (docs/src/model.md): -2t until 5 s, -40 until
             # 5.2 s, then 200 rad/s.
             ref = -2.0 * t if t < 5.0 else (-40.0 if t < 5.2 else 200.0)
             psi_dot = s.getReal([vr["psi_dot"]])[0]

@@ -12,7 +12,7 @@ REALS = [
 
 
 def vertical_jump_ref(t):
-    """The paper's vertical-jump reference (MODEL.md), rad/s."""
+    """The paper's vertical-jump reference (docs/src/model.md), rad/s."""
     t = np.asarray(t, dtype=float)
     return np.where(t < 5.0, -2.0 * t, np.where(t < 5.2, -40.0, 200.0))
 
@@ -110,7 +110,7 @@ def test_input_driven_run_follows_the_builtin_profile(fmu_path):
     )
     out = ["psi_dot_target", "x", "liftoff_time", "landing_time"]
     # The paper's model: after its landing the full model's hops are
-    # chaotic (MODEL.md), and a 1 ms staircase moves them.
+    # chaotic (docs/src/model.md), and a 1 ms staircase moves them.
     paper = {"contact_model": 0}
     a = simulate_fmu(
         fmu_path, start_values={"reference": 0, **paper}, input=signals, step_size=h, output_interval=h, output=out
