@@ -5,6 +5,9 @@
 //! marker lies inside its axes, and a heat map has a colour bar that names
 //! its unit. The kinds: the paper's panels, the jumps' zoom, a sweep's
 //! line, its heat map and its Latin-hypercube points, and compare's plot.
+//!
+//! `WHEELBOT_CLI=<path>` draws them with another build (an older one, to
+//! see them fail).
 
 use quick_xml::events::Event;
 use quick_xml::{Reader, XmlVersion};
@@ -13,10 +16,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn wheelbot(args: &[&str]) {
-    let o = Command::new(env!("CARGO_BIN_EXE_wheelbot"))
-        .args(args)
-        .output()
-        .unwrap();
+    let exe = std::env::var_os("WHEELBOT_CLI")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_wheelbot")));
+    let o = Command::new(exe).args(args).output().unwrap();
     assert!(
         o.status.success(),
         "{args:?}: {}",
