@@ -455,7 +455,13 @@ pub fn run(args: &CompareArgs) -> Result<(), String> {
     let at = |e: String| format!("--hil {}: {e}", args.hil.display());
     let csv = read_hil_csv(&text).map_err(at)?;
     check_set_points(&cfg, &csv.set_points).map_err(at)?;
-    let c = compare(cfg, &csv.rows)?;
+    let spinner = report::spinner_after(
+        std::time::Duration::from_millis(500),
+        format!("simulating the {} rows of the HIL run", csv.rows.len()),
+    );
+    let c = compare(cfg, &csv.rows);
+    drop(spinner);
+    let c = c?;
     let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.4} s"));
     report::say(&format!(
         "{} rows ({} after the simulation's end not compared): psi_dot max |HIL − sim| {:.4} \

@@ -66,3 +66,46 @@ pub fn remove_stale(path: &Path, why: &str) -> Result<(), String> {
         _ => Ok(()),
     }
 }
+
+/// A spinner on a terminal (not with `-q`) for work of unknown length (a
+/// long `simulate`, `compare`): it shows only once the work has taken
+/// `after`, so a run of a few milliseconds draws nothing, and it goes when
+/// the returned guard is dropped.
+pub fn spinner_after(after: std::time::Duration, message: String) -> Spinner {
+    #[cfg(feature = "design")]
+    {
+        use std::io::IsTerminal;
+        if std::io::stderr().is_terminal() && progress_allowed() {
+            let (tx, rx) = std::sync::mpsc::channel::<()>();
+            let thread = std::thread::spawn(move || {
+                if rx.recv_timeout(after).is_ok() {
+                    return;
+                }
+                let bar = indicatif::ProgressBar::new_spinner();
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}")
+                        .expect("a valid template"),
+                );
+                bar.set_message(message);
+                bar.enable_steady_tick(std::time::Duration::from_millis(120));
+                let _ = rx.recv();
+                bar.finish_and_clear();
+            });
+            return Spinner(Some((tx, thread)));
+        }
+    }
+    let _ = (after, message);
+    Spinner(None)
+}
+
+/// Ends the spinner of [`spinner_after`] when dropped.
+pub struct Spinner(Option<(std::sync::mpsc::Sender<()>, std::thread::JoinHandle<()>)>);
+
+impl Drop for Spinner {
+    fn drop(&mut self) {
+        if let Some((tx, thread)) = self.0.take() {
+            let _ = tx.send(());
+            let _ = thread.join();
+        }
+    }
+}

@@ -306,7 +306,13 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), String> {
     let r = cfg.params.r;
     let params = cfg.params;
     let started = std::time::Instant::now();
-    let result = run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string())?;
+    let spinner = report::spinner_after(
+        std::time::Duration::from_millis(500),
+        format!("simulating to {} s", args.t_end),
+    );
+    let result = run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string());
+    drop(spinner);
+    let result = result?;
     report::detail(&format!(
         "{} rows to {:.6} s in {:.3} s: {} steps accepted, {} rejected, {} right-hand sides",
         result.rows.len(),

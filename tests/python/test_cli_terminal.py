@@ -63,3 +63,12 @@ def test_quiet_shows_no_bar_and_a_pipe_gets_none(tmp_path):
     r = subprocess.run([WHEELBOT, *SWEEP], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0
     assert "/120" not in r.stderr and "\x1b[" not in r.stderr, r.stderr
+
+
+def test_a_long_simulate_shows_a_spinner_and_a_short_one_draws_nothing(tmp_path):
+    # 120 s of the driver's 20 kHz loop: a second or more of work.
+    shown, code = on_a_terminal(["simulate", "--set", "control_mode=2", "--t-end", "120"], tmp_path)
+    assert code == 0, shown
+    assert "simulating to 120 s" in shown, shown[-400:]
+    shown, code = on_a_terminal(["simulate", "--t-end", "1"], tmp_path)
+    assert code == 0 and "simulating" not in shown, shown
