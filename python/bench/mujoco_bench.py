@@ -7,7 +7,7 @@ dependency; mjbatch 0.1.4 pins mujoco 3.14.0):
     .venv-bench/bin/pip install mjbatch==0.1.4 ./python
     .venv-bench/bin/python python/bench/mujoco_bench.py
 
-The MuJoCo model is the paper's robot (MODEL.md's defaults): a hoop of
+The MuJoCo model is the paper's robot (the defaults of docs/src/model.md): a hoop of
 mass m_o and inertia m_o R^2 (a sphere of radius R as its contact with the
 floor: the same point contact in the plane), a point pendulum m_p at l_p on
 a hinge at its centre, planar (slides x and z, hinges about y), gravity g,

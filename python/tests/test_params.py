@@ -21,7 +21,7 @@ def test_names_are_the_tables_parameters_of_a_run():
 
 def test_defaults_are_the_papers_robot():
     p = wheelbot.Params()
-    # MODEL.md: m_total 0.6 kg, m_p 0.125 kg, R 76 mm, l_p 51 mm, a thin
+    # The manual's model chapter: m_total 0.6 kg, m_p 0.125 kg, R 76 mm, l_p 51 mm, a thin
     # hoop, K_t = 60 / (2 pi 380).
     assert math.isclose(p.m_o + p.m_p, 0.600, rel_tol=1e-15)
     assert p.m_p == 0.125 and p.R == 0.076 and p.l_p == 0.051 and p.g == 9.81
