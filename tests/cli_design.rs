@@ -133,6 +133,38 @@ fn sweep_rows_equal_single_simulate_runs() {
     }
 }
 
+/// A sweep's rows need only each run's summary, which the output grid
+/// does not change: the same file at any `--dt` (the runs compute no
+/// output at the grid points), in both contact models.
+#[test]
+fn sweep_rows_do_not_depend_on_the_output_interval() {
+    let d = tempfile::tempdir().unwrap();
+    for model in ["contact_model=0", "contact_model=1"] {
+        let at = |dt: &str| {
+            let out = d.path().join(format!("sweep-{model}-{dt}.csv"));
+            wheelbot(&[
+                "sweep",
+                "--vary",
+                "mu=0.2:0.8:2",
+                "--vary",
+                "e_n=0.1:0.7:2",
+                "--set",
+                model,
+                "--dt",
+                dt,
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            std::fs::read_to_string(out).unwrap()
+        };
+        let default = at("1e-3");
+        assert_eq!(default.lines().count(), 5);
+        for dt in ["1e-4", "0.01", "0.37", "8"] {
+            assert_eq!(at(dt), default, "{model} at --dt {dt}");
+        }
+    }
+}
+
 #[test]
 fn latin_hypercube_sweeps_are_seeded() {
     let d = tempfile::tempdir().unwrap();

@@ -195,3 +195,34 @@ fn a_torque_step_lifts_off_at_the_instant_of_the_step() {
     );
     assert_eq!(st.outputs().phase, Phase::Flight);
 }
+
+/// `advance_to(t)` lands on `t` itself, where `advance(t - time())` lands
+/// on `time() + (t - time())`, which need not round back to `t` (here
+/// 0.001 + (0.01 - 0.001) = 0.010000000000000002): a run that leaves out
+/// the communication points the integrator has passed stays on its grid.
+/// An advance up to `integrated_time()` takes no step.
+#[test]
+fn advance_to_lands_on_its_time_and_passed_points_take_no_step() {
+    let mut a = vj();
+    let mut b = vj();
+    a.advance_to(0.001).unwrap();
+    b.advance(0.001).unwrap();
+    a.advance_to(0.01).unwrap();
+    b.advance(0.01 - b.time()).unwrap();
+    assert_eq!(a.time(), 0.01);
+    assert_ne!(b.time(), 0.01, "the example no longer rounds");
+    for bad in [0.01, 0.005, f64::NAN, f64::INFINITY] {
+        assert!(matches!(a.advance_to(bad), Err(StepError::BadStepSize(_))));
+    }
+    // Ahead of the communication time, inside the last step.
+    let mut st = vj();
+    st.advance(0.5).unwrap();
+    let ahead = st.integrated_time();
+    assert!(ahead > st.time(), "{ahead} vs {}", st.time());
+    let stats = st.stats();
+    st.advance_to(0.5 + 0.5 * (ahead - 0.5)).unwrap();
+    st.advance_to(ahead).unwrap();
+    assert_eq!(st.stats(), stats);
+    st.advance_to(ahead + 1e-3).unwrap();
+    assert!(st.stats().accepted > stats.accepted);
+}

@@ -125,16 +125,7 @@ pub fn check_grid(dt: f64, t_end: f64) -> Result<(), String> {
 /// landing), reporting every `dt` and at each event. Grid times are `k · dt`
 /// (no accumulated drift).
 pub fn run(cfg: Config, dt: f64, t_end: f64) -> Result<Run, RunError> {
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(RunError::Setup(format!(
-            "output interval must be positive, got {dt}"
-        )));
-    }
-    if !(t_end.is_finite() && t_end > 0.0) {
-        return Err(RunError::Setup(format!(
-            "end time must be positive, got {t_end:e}"
-        )));
-    }
+    check_times(dt, t_end)?;
     let mut st = Stepper::new(cfg).map_err(|e| RunError::Setup(e.to_string()))?;
     let mut rows = vec![Row {
         outputs: st.outputs(),
@@ -146,7 +137,7 @@ pub fn run(cfg: Config, dt: f64, t_end: f64) -> Result<Run, RunError> {
             event: Some(e.kind),
         });
     }
-    let n = (t_end / dt - 1e-9).ceil() as u64;
+    let n = grid_points(dt, t_end);
     for k in 1..=n {
         let target = (k as f64 * dt).min(t_end);
         let adv = st.advance(target - st.time()).map_err(RunError::Step)?;
@@ -176,17 +167,115 @@ pub fn run(cfg: Config, dt: f64, t_end: f64) -> Result<Run, RunError> {
     Ok(Run { rows, summary })
 }
 
+/// The [`Summary`] of [`run`]`(cfg, dt, t_end)` without its rows: the
+/// entry point of every command and binding that needs a run's figures
+/// and not its trajectory (`wheelbot sweep`, batches of runs).
+///
+/// The same run as [`run`]'s, bit for bit: the same advances to the grid
+/// `k · dt` (so the same step budget per advance), except those to grid
+/// points the integrator has already passed, which take no step (see
+/// [`Stepper::integrated_time`]); no outputs are computed there. Its
+/// rows are the start, the events and the end, so every figure equals
+/// [`run`]'s (flights, times, counters, work and losses, the integrator's
+/// statistics) except `energy_balance_error`, which is the largest
+/// deviation over these rows only: at most [`run`]'s, which also sees the
+/// grid. It allocates per event, never per step or grid point.
+pub fn summary(cfg: Config, dt: f64, t_end: f64) -> Result<Summary, RunError> {
+    check_times(dt, t_end)?;
+    let mut st = Stepper::new(cfg).map_err(|e| RunError::Setup(e.to_string()))?;
+    let mut rows = Vec::with_capacity(64);
+    rows.push(Row {
+        outputs: st.outputs(),
+        event: None,
+    });
+    let n = grid_points(dt, t_end);
+    let target = |k: u64| (k as f64 * dt).min(t_end);
+    let mut k = 1;
+    while k <= n {
+        k = first_ahead(k, n, st.integrated_time(), dt, target);
+        let adv = st.advance_to(target(k)).map_err(RunError::Step)?;
+        for e in st.new_events() {
+            rows.push(Row {
+                outputs: e.outputs,
+                event: Some(e.kind),
+            });
+        }
+        if adv.terminated {
+            break;
+        }
+        if !adv.complete {
+            return Err(RunError::Step(StepError::Budget {
+                t: st.time(),
+                max_steps: st.config().max_steps,
+            }));
+        }
+        if k == n {
+            rows.push(Row {
+                outputs: st.outputs(),
+                event: None,
+            });
+        }
+        k += 1;
+    }
+    Ok(summarize(&st, &rows))
+}
+
+/// The first grid point from `k` on (up to the last, `n`, which is always
+/// advanced to) that lies beyond `t`, where the integrator stands: the
+/// ones before it would take no step.
+fn first_ahead(k: u64, n: u64, t: f64, dt: f64, target: impl Fn(u64) -> f64) -> u64 {
+    if target(k) > t || k == n {
+        return k;
+    }
+    // An estimate from the division, then corrected against the grid's
+    // own times (the division may round either way).
+    let mut j = ((t / dt).floor() as u64).saturating_add(1).clamp(k, n);
+    while j > k && target(j - 1) > t {
+        j -= 1;
+    }
+    while j < n && target(j) <= t {
+        j += 1;
+    }
+    j
+}
+
+/// The number of grid intervals of a run: the grid is `k · dt` for `k` in
+/// `1..=n`, the last point clamped to `t_end`.
+fn grid_points(dt: f64, t_end: f64) -> u64 {
+    (t_end / dt - 1e-9).ceil() as u64
+}
+
+fn check_times(dt: f64, t_end: f64) -> Result<(), RunError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(RunError::Setup(format!(
+            "output interval must be positive, got {dt}"
+        )));
+    }
+    if !(t_end.is_finite() && t_end > 0.0) {
+        return Err(RunError::Setup(format!(
+            "end time must be positive, got {t_end:e}"
+        )));
+    }
+    Ok(())
+}
+
 /// The flights of a run, from its event rows: each starts at a lift-off or
-/// bounce and ends at the next landing; its apex is the highest row in it
-/// (the located apex events are rows).
+/// bounce and ends at the next landing (or the run's last row); its apex
+/// is the highest of the located apex events in it and its ends. Grid
+/// rows between do not count: the highest point of a flight is an apex
+/// (`y_dot` falling through 0) or an end, and a grid row near an apex could
+/// only differ from it by rounding, which would make the figure depend on
+/// the output grid.
 pub fn flights(rows: &[Row], r: f64) -> Vec<Flight> {
     let mut out = Vec::new();
     let mut start: Option<(usize, bool)> = None;
     let close = |from: usize, to: Option<usize>, bounce: bool| {
         let lift = &rows[from].outputs;
         let end = to.unwrap_or(rows.len() - 1);
-        let apex_y = rows[from..=end]
+        let apex_y = rows[from..end]
             .iter()
+            .filter(|r| r.event.is_some())
+            .chain([&rows[end]])
             .map(|r| r.outputs.y)
             .fold(f64::NEG_INFINITY, f64::max);
         let land = to.map(|i| rows[i].outputs);

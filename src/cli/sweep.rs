@@ -262,8 +262,8 @@ pub fn run_plan_until(
         }
         let mut cfg = plan.base.clone();
         let r = apply_sets(&mut cfg, &sample_sets(args, &plan.axes, p), table_given)
-            .and_then(|()| run::run(cfg, args.dt, args.t_end).map_err(|e| e.to_string()));
-        Some((p.clone(), r.map(|r| figures(&r.summary))))
+            .and_then(|()| run::summary(cfg, args.dt, args.t_end).map_err(|e| e.to_string()));
+        Some((p.clone(), r.map(|s| figures(&s))))
     };
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = args.threads {

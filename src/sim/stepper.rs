@@ -352,10 +352,39 @@ impl Stepper {
         if !(target.is_finite() && target > self.t_comm) {
             return Err(StepError::StepTooSmall { h, t: self.t_comm });
         }
+        self.advance_checked(target)
+    }
+
+    /// [`Self::advance`] to the communication time `t` itself, given
+    /// rather than as `time() + h` (which need not round back to `t` when
+    /// `h` is large against `time()`): a run that leaves out communication
+    /// points ([`Self::integrated_time`]) still lands on its grid exactly.
+    pub fn advance_to(&mut self, t: f64) -> Result<Advance, StepError> {
+        if !(t.is_finite() && t > self.t_comm) {
+            return Err(StepError::BadStepSize(t - self.t_comm));
+        }
+        self.advance_checked(t)
+    }
+
+    /// How far the integrator has run ahead: it steps past the
+    /// communication time and serves points inside its last step from the
+    /// dense output, so an `advance` to any time up to this one takes no
+    /// step (and, with the inputs unchanged, only moves the clock and
+    /// reports the events up to it).
+    pub fn integrated_time(&self) -> f64 {
+        self.cur.t
+    }
+
+    fn advance_checked(&mut self, target: f64) -> Result<Advance, StepError> {
         if self.terminated() {
             return Err(StepError::Terminated(self.t_comm));
         }
         self.forget_reported_events();
+        if (self.cur.ended || self.cur.t >= target) && !self.relevant_inputs_changed() {
+            // Nothing to integrate (the common case on a fine grid): no
+            // step, so nothing to save for a rollback.
+            return Ok(self.finish_advance(target, true));
+        }
         let saved = (
             self.cur,
             self.last,
@@ -397,6 +426,12 @@ impl Stepper {
                 }
             }
         }
+        Ok(self.finish_advance(target, complete))
+    }
+
+    /// Moves the communication time to `target` (or to where the run
+    /// ended, or where the budget ran out) and reports the events up to it.
+    fn finish_advance(&mut self, target: f64, complete: bool) -> Advance {
         let terminated = self.cur.ended && self.cur.t <= target;
         self.t_comm = if terminated || !complete {
             self.cur.t
@@ -404,11 +439,11 @@ impl Stepper {
             target
         };
         self.commit_events();
-        Ok(Advance {
+        Advance {
             time: self.t_comm,
             terminated,
             complete: complete || terminated,
-        })
+        }
     }
 
     /// Velocity mode: the integrator stands at the start of a period not
