@@ -98,6 +98,13 @@ pub struct Accel {
 #[inline]
 pub fn rolling(p: &Params, s: &State, tau: f64) -> Accel {
     let (sin, cos) = s[ix::THETA].sin_cos();
+    rolling_sc(p, s, sin, cos, tau)
+}
+
+/// [`rolling`] with `(sin θ, cos θ)` given (the stepper evaluates several
+/// functions of one state and computes them once).
+#[inline(always)]
+pub fn rolling_sc(p: &Params, s: &State, sin: f64, cos: f64, tau: f64) -> Accel {
     let td = s[ix::THETA_D];
     let m = p.m();
     let mpl = p.m_p * p.l_p;
@@ -131,6 +138,12 @@ pub fn rolling(p: &Params, s: &State, tau: f64) -> Accel {
 #[inline]
 pub fn flight(p: &Params, s: &State, tau: f64) -> Accel {
     let (sin, cos) = s[ix::THETA].sin_cos();
+    flight_sc(p, s, sin, cos, tau)
+}
+
+/// [`flight`] with `(sin θ, cos θ)` given.
+#[inline(always)]
+pub fn flight_sc(p: &Params, s: &State, sin: f64, cos: f64, tau: f64) -> Accel {
     let td = s[ix::THETA_D];
     let m = p.m();
     let mpl = p.m_p * p.l_p;
@@ -158,6 +171,20 @@ pub fn flight(p: &Params, s: &State, tau: f64) -> Accel {
 #[inline]
 pub fn with_contact_force(p: &Params, s: &State, tau: f64, f_t: f64, f_n: f64) -> Accel {
     let (sin, cos) = s[ix::THETA].sin_cos();
+    with_contact_force_sc(p, s, sin, cos, tau, f_t, f_n)
+}
+
+/// [`with_contact_force`] with `(sin θ, cos θ)` given.
+#[inline]
+pub fn with_contact_force_sc(
+    p: &Params,
+    s: &State,
+    sin: f64,
+    cos: f64,
+    tau: f64,
+    f_t: f64,
+    f_n: f64,
+) -> Accel {
     let td = s[ix::THETA_D];
     let m = p.m();
     let mpl = p.m_p * p.l_p;
@@ -180,6 +207,12 @@ pub fn with_contact_force(p: &Params, s: &State, tau: f64, f_t: f64, f_n: f64) -
 #[inline]
 pub fn slip_denominator(p: &Params, s: &State, sigma: f64) -> f64 {
     let (sin, cos) = s[ix::THETA].sin_cos();
+    slip_denominator_sc(p, sin, cos, sigma)
+}
+
+/// [`slip_denominator`] with `(sin θ, cos θ)` given.
+#[inline]
+pub fn slip_denominator_sc(p: &Params, sin: f64, cos: f64, sigma: f64) -> f64 {
     1.0 + p.m_p / p.m_o * (sin * sin + p.mu * sigma * sin * cos)
 }
 
@@ -190,12 +223,18 @@ pub fn slip_denominator(p: &Params, s: &State, sigma: f64) -> f64 {
 #[inline]
 pub fn slipping(p: &Params, s: &State, tau: f64, sigma: f64) -> Accel {
     let (sin, cos) = s[ix::THETA].sin_cos();
+    slipping_sc(p, s, sin, cos, tau, sigma)
+}
+
+/// [`slipping`] with `(sin θ, cos θ)` given.
+#[inline(always)]
+pub fn slipping_sc(p: &Params, s: &State, sin: f64, cos: f64, tau: f64, sigma: f64) -> Accel {
     let td = s[ix::THETA_D];
     let m = p.m();
     let num = m * p.g + p.m_p * p.l_p * td * td * cos + sin * tau * m / (p.m_o * p.l_p);
-    let lambda_2 = num / slip_denominator(p, s, sigma);
+    let lambda_2 = num / slip_denominator_sc(p, sin, cos, sigma);
     let f_t = -p.mu * sigma * lambda_2;
-    let mut a = with_contact_force(p, s, tau, f_t, lambda_2);
+    let mut a = with_contact_force_sc(p, s, sin, cos, tau, f_t, lambda_2);
     a.y_dd = 0.0; // the constraint, exact (the closed form gives it to rounding)
     a.friction_power = -f_t * contact_velocity(p, s);
     a
@@ -210,10 +249,17 @@ pub fn contact_velocity(p: &Params, s: &State) -> f64 {
 
 #[inline]
 pub fn accel(p: &Params, contact: Contact, s: &State, tau: f64) -> Accel {
+    let (sin, cos) = s[ix::THETA].sin_cos();
+    accel_sc(p, contact, s, sin, cos, tau)
+}
+
+/// [`accel`] with `(sin θ, cos θ)` given.
+#[inline(always)]
+pub fn accel_sc(p: &Params, contact: Contact, s: &State, sin: f64, cos: f64, tau: f64) -> Accel {
     match contact {
-        Contact::Rolling => rolling(p, s, tau),
-        Contact::Slipping { .. } => slipping(p, s, tau, contact.sigma()),
-        Contact::Flight => flight(p, s, tau),
+        Contact::Rolling => rolling_sc(p, s, sin, cos, tau),
+        Contact::Slipping { .. } => slipping_sc(p, s, sin, cos, tau, contact.sigma()),
+        Contact::Flight => flight_sc(p, s, sin, cos, tau),
     }
 }
 
@@ -248,15 +294,27 @@ pub fn derivative(s: &State, a: &Accel, tau: f64) -> State {
 
 /// Centre of mass `(x_c, y_c)`.
 pub fn com(p: &Params, s: &State) -> (f64, f64) {
-    let k = p.m_p / p.m() * p.l_p;
     let (sin, cos) = s[ix::THETA].sin_cos();
+    com_sc(p, s, sin, cos)
+}
+
+/// [`com`] with `(sin θ, cos θ)` given.
+#[inline]
+pub fn com_sc(p: &Params, s: &State, sin: f64, cos: f64) -> (f64, f64) {
+    let k = p.m_p / p.m() * p.l_p;
     (s[ix::X] - k * sin, s[ix::Y] - k * cos)
 }
 
 /// Velocity of the centre of mass.
 pub fn com_velocity(p: &Params, s: &State) -> (f64, f64) {
-    let k = p.m_p / p.m() * p.l_p;
     let (sin, cos) = s[ix::THETA].sin_cos();
+    com_velocity_sc(p, s, sin, cos)
+}
+
+/// [`com_velocity`] with `(sin θ, cos θ)` given.
+#[inline]
+pub fn com_velocity_sc(p: &Params, s: &State, sin: f64, cos: f64) -> (f64, f64) {
+    let k = p.m_p / p.m() * p.l_p;
     let td = s[ix::THETA_D];
     (s[ix::X_D] - k * cos * td, s[ix::Y_D] + k * sin * td)
 }
@@ -264,6 +322,12 @@ pub fn com_velocity(p: &Params, s: &State) -> (f64, f64) {
 /// Kinetic plus potential energy (paper's `T` and `V`), J.
 pub fn energy(p: &Params, s: &State) -> f64 {
     let (sin, cos) = s[ix::THETA].sin_cos();
+    energy_sc(p, s, sin, cos)
+}
+
+/// [`energy`] with `(sin θ, cos θ)` given.
+#[inline]
+pub fn energy_sc(p: &Params, s: &State, sin: f64, cos: f64) -> f64 {
     let (xd, yd, td, pd) = (s[ix::X_D], s[ix::Y_D], s[ix::THETA_D], s[ix::PHI_D]);
     let vpx = xd - p.l_p * td * cos;
     let vpy = yd + p.l_p * td * sin;

@@ -78,8 +78,10 @@ impl Outputs {
         tau: f64,
         psi_dot_target: f64,
     ) -> Outputs {
-        let a: Accel = dynamics::accel(p, contact, s, tau);
-        let (x_com, y_com) = dynamics::com(p, s);
+        // One sin θ, cos θ for the three functions of the state that read them.
+        let (sin, cos) = s[ix::THETA].sin_cos();
+        let a: Accel = dynamics::accel_sc(p, contact, s, sin, cos, tau);
+        let (x_com, y_com) = dynamics::com_sc(p, s, sin, cos);
         Outputs {
             time,
             x: s[ix::X],
@@ -101,7 +103,7 @@ impl Outputs {
             phase: contact.into(),
             jumps: counters.jumps,
             landings: counters.landings,
-            energy: dynamics::energy(p, s),
+            energy: dynamics::energy_sc(p, s, sin, cos),
             motor_work: s[ix::WORK],
             psi_dot_target,
             v_slip: if contact == Contact::Flight {
