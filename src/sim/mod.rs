@@ -4,6 +4,7 @@ pub mod config;
 mod continuation;
 mod drive;
 pub mod events;
+pub mod memo;
 mod modes;
 pub mod outputs;
 pub mod plant;

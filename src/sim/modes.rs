@@ -6,7 +6,7 @@
 
 use super::config::ContactModel;
 use super::events::{EventKind, StepError};
-use super::stepper::{Stepper, PENETRATION_LIMIT};
+use super::stepper::{At, Stepper, PENETRATION_LIMIT};
 use crate::control::{ControlMode, Saturation, Segment};
 use crate::physics::dynamics::{self, ix};
 use crate::physics::{impact, Contact, State};
@@ -134,25 +134,33 @@ impl Stepper {
             Switch::Painleve => {
                 dynamics::slip_denominator(p, y, mode.contact.sigma()) - PAINLEVE_MARGIN
             }
-            Switch::Landing => {
-                if self.cur.risen {
-                    y[ix::Y]
-                } else {
-                    y[ix::Y] + PENETRATION_LIMIT * p.r
-                }
-            }
+            Switch::Landing => self.landing_value(y),
             Switch::Apex => y[ix::Y_D],
-            Switch::SatUp => tmax - self.demand(seg, t, y),
-            Switch::SatLo => tmax + self.demand(seg, t, y),
-            Switch::SatExit => mode.sat.margin(self.demand(seg, t, y), tmax),
+            Switch::SatUp | Switch::SatLo | Switch::SatExit => {
+                sat_value(sw, mode, tmax, self.demand(seg, t, y))
+            }
+        }
+    }
+
+    /// The landing's switching function: the hoop centre's height, less
+    /// the dip a no-slip lift-off may start with before the hoop has risen.
+    #[inline]
+    fn landing_value(&self, y: &State) -> f64 {
+        if self.cur.risen {
+            y[ix::Y]
+        } else {
+            y[ix::Y] + PENETRATION_LIMIT * self.cfg.params.r
         }
     }
 
     /// The switching functions `sws` at one point: each the value
-    /// [`Self::switch_value`] gives, but with the torque and the rolling
-    /// contact forces (what the lift-off and both slip onsets all need, and
-    /// the costly part) computed once for all of them. The event search
-    /// samples every function at the same points, so this is what it calls.
+    /// [`Self::switch_value`] gives (bit for bit: the same operations), but
+    /// with `sin θ`, the demand, the torque and the contact forces (what
+    /// the lift-off, both slip onsets and the Painlevé check need, and the
+    /// costly part) computed once for all of them. The event search
+    /// samples every function at the same points, so this is what it calls;
+    /// `known` is [`Stepper::at`] at this point when the caller has it.
+    #[inline]
     pub(super) fn switch_values(
         &self,
         sws: &[Switch],
@@ -160,29 +168,42 @@ impl Stepper {
         seg: Segment,
         t: f64,
         y: &State,
+        known: Option<At>,
     ) -> [f64; MAX_SWITCHES] {
         let p = &self.cfg.params;
         let mut out = [0.0; MAX_SWITCHES];
-        let mut tau = None;
-        let mut rolling = None;
-        let mut rolling_at = |tau: &mut Option<f64>| {
-            *rolling.get_or_insert_with(|| {
-                let tau = *tau.get_or_insert_with(|| self.torque(mode, seg, t, y));
-                dynamics::rolling(p, y, tau)
-            })
-        };
+        if mode.contact == Contact::Flight {
+            // Nothing here reads the contact forces (there are none).
+            for (v, &sw) in out.iter_mut().zip(sws) {
+                *v = match sw {
+                    Switch::Landing => self.landing_value(y),
+                    Switch::Apex => y[ix::Y_D],
+                    Switch::SatUp | Switch::SatLo | Switch::SatExit => {
+                        sat_value(sw, mode, p.tau_max, self.demand(seg, t, y))
+                    }
+                    _ => self.switch_value(sw, mode, seg, t, y),
+                };
+            }
+            return out;
+        }
+        let at = known.unwrap_or_else(|| self.at(mode, seg, t, y));
+        let sigma = mode.contact.sigma();
         for (v, &sw) in out.iter_mut().zip(sws) {
             *v = match sw {
-                Switch::Liftoff if mode.contact == Contact::Rolling && self.full() => {
-                    rolling_at(&mut tau).lambda_2
+                Switch::Liftoff => match mode.contact {
+                    Contact::Rolling if !self.full() => {
+                        let (_, vyc) = dynamics::com_velocity_sc(p, y, at.sin, at.cos);
+                        at.accel.lambda_2.max(-vyc)
+                    }
+                    _ => at.accel.lambda_2,
+                },
+                Switch::SlipForward => p.mu * at.accel.lambda_2 - at.accel.lambda_1,
+                Switch::SlipBackward => p.mu * at.accel.lambda_2 + at.accel.lambda_1,
+                Switch::Painleve => {
+                    dynamics::slip_denominator_sc(p, at.sin, at.cos, sigma) - PAINLEVE_MARGIN
                 }
-                Switch::SlipForward => {
-                    let a = rolling_at(&mut tau);
-                    p.mu * a.lambda_2 - a.lambda_1
-                }
-                Switch::SlipBackward => {
-                    let a = rolling_at(&mut tau);
-                    p.mu * a.lambda_2 + a.lambda_1
+                Switch::SatUp | Switch::SatLo | Switch::SatExit => {
+                    sat_value(sw, mode, p.tau_max, at.demand)
                 }
                 _ => self.switch_value(sw, mode, seg, t, y),
             };
@@ -541,6 +562,16 @@ impl Stepper {
     }
 }
 
+/// A saturation switch's value for the controller's demand `u`.
+#[inline]
+fn sat_value(sw: Switch, mode: Mode, tmax: f64, u: f64) -> f64 {
+    match sw {
+        Switch::SatUp => tmax - u,
+        Switch::SatLo => tmax + u,
+        _ => mode.sat.margin(u, tmax),
+    }
+}
+
 /// The contact-point velocity that counts as zero (m/s): slip-end roots are
 /// located to rounding, not to zero, and a nanometre per second of sliding
 /// is below anything the model resolves.
@@ -562,6 +593,7 @@ fn at_rest(p: &crate::physics::Params, y: &State) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::ControlMode;
     use crate::control::{Profile, Reference};
     use crate::physics::flight_arc::{ArcTorque, FlightArc};
     use crate::sim::{Config, EventKind};
@@ -609,5 +641,88 @@ mod tests {
             }
         }
         assert!(checked > 50);
+    }
+
+    /// The event search's shared evaluation gives every switching function
+    /// bit for bit what the function alone gives (the same operations on
+    /// the same numbers), and the right-hand side through it what the
+    /// torque and the accelerations give computed apart: on states across
+    /// the swing, the slips and the flights of both models and every mode.
+    #[test]
+    fn shared_evaluations_give_each_function_bit_for_bit() {
+        let mut checked = 0;
+        for contact in [ContactModel::Paper, ContactModel::Full] {
+            for control in [
+                ControlMode::Proportional,
+                ControlMode::Torque,
+                ControlMode::Velocity,
+            ] {
+                let cfg = Config {
+                    reference: Reference::Profile(Profile::VerticalJump),
+                    contact,
+                    control,
+                    ..Config::default()
+                };
+                let mut st = Stepper::new(cfg).unwrap();
+                st.held.tau_cmd = 0.17;
+                let p = st.cfg.params;
+                for k in 0..40 {
+                    let t = 0.13 * k as f64;
+                    let f = k as f64;
+                    let y = State::from([
+                        0.3 * f,
+                        -2.0 + 0.41 * f,
+                        0.02 * f,
+                        0.0,
+                        3.0 - 0.7 * f,
+                        -40.0 + 9.0 * f,
+                        0.1 - 0.01 * f,
+                        0.0,
+                        0.5,
+                        0.01 * f,
+                    ]);
+                    let (seg, _) = st.segment(t);
+                    for c in [
+                        Contact::Rolling,
+                        Contact::Slipping { forward: true },
+                        Contact::Slipping { forward: false },
+                        Contact::Flight,
+                    ] {
+                        for sat in [Saturation::Free, Saturation::Upper, Saturation::Lower] {
+                            let mode = Mode {
+                                contact: c,
+                                sat,
+                                iq: 0.3 - 0.05 * f,
+                            };
+                            let (sws, n) = st.switches(mode);
+                            let sws = &sws[..n];
+                            let at = st.at(mode, seg, t, &y);
+                            let shared = st.switch_values(sws, mode, seg, t, &y, None);
+                            let known = st.switch_values(sws, mode, seg, t, &y, Some(at));
+                            for (i, &sw) in sws.iter().enumerate() {
+                                let alone = st.switch_value(sw, mode, seg, t, &y);
+                                assert_eq!(shared[i].to_bits(), alone.to_bits(), "{sw:?} {mode:?}");
+                                if c != Contact::Flight {
+                                    assert_eq!(
+                                        known[i].to_bits(),
+                                        alone.to_bits(),
+                                        "{sw:?} {mode:?}"
+                                    );
+                                }
+                                checked += 1;
+                            }
+                            let tau = st.torque(mode, seg, t, &y);
+                            let a = dynamics::accel(&p, c, &y, tau);
+                            let apart = dynamics::derivative(&y, &a, tau);
+                            let rhs = st.rhs(mode, seg, t, &y);
+                            for i in 0..dynamics::N {
+                                assert_eq!(rhs[i].to_bits(), apart[i].to_bits(), "{mode:?} {i}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 3000, "{checked}");
     }
 }

@@ -18,6 +18,7 @@
 use super::config::{Config, ContactModel, InitialState, Inputs};
 use super::continuation::Continuation;
 use super::events::{Advance, Event, EventKind, Stats, StepError};
+use super::memo::AtMemo;
 use super::modes::{Mode, Switch, MAX_SWITCHES};
 use super::outputs::{Counters, Outputs};
 use crate::control::tinymovr_loop::{LoopState, TICKS_PER_RAD};
@@ -25,8 +26,9 @@ use crate::control::{ControlMode, Reference, Saturation, Segment};
 use crate::integrator::{dopri5, roots};
 use crate::physics::dynamics::{self, ix, N, N_PAPER};
 use crate::physics::flight_arc::{ArcTorque, FlightArc};
-use crate::physics::{Contact, ParamError, Params, State};
+use crate::physics::{Accel, Contact, ParamError, Params, State};
 use serde::{Deserialize, Serialize};
+use std::cell::Cell;
 
 /// Event times are located to this width (s).
 pub const EVENT_TOL: f64 = 1e-12;
@@ -85,6 +87,17 @@ pub(super) struct Point {
     pub periods: u64,
 }
 
+/// What [`Stepper::at`] computes at a point.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct At {
+    pub sin: f64,
+    pub cos: f64,
+    /// The controller's unclamped torque ([`Stepper::demand`]).
+    pub demand: f64,
+    pub tau: f64,
+    pub accel: Accel,
+}
+
 /// The last accepted step: the point it started from and its dense output.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(super) struct LastStep {
@@ -108,6 +121,10 @@ pub struct Stepper {
     /// Range of `events` reported by the latest `advance`.
     new_events: (usize, usize),
     pub(super) stats: Stats,
+    /// The last evaluation at a step's end, for the event search at that
+    /// point (see `memo.rs`); not saved with the state.
+    #[serde(skip)]
+    pub(super) memo: AtMemo,
 }
 
 impl Stepper {
@@ -219,6 +236,7 @@ impl Stepper {
             reported: 0,
             new_events: (0, 0),
             stats: Stats::default(),
+            memo: AtMemo::default(),
         };
         s.settle_mode()
             .map_err(|e| bad("initial state", e.to_string()))?;
@@ -590,6 +608,13 @@ impl Stepper {
 
     #[inline]
     pub(super) fn torque(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> f64 {
+        self.torque_of(mode, self.demand(seg, t, y), y)
+    }
+
+    /// The torque in `mode` given the controller's demand at the point
+    /// ([`Self::demand`], which the other control modes ignore).
+    #[inline(always)]
+    fn torque_of(&self, mode: Mode, demand: f64, y: &State) -> f64 {
         if self.cfg.control == ControlMode::Relative {
             let p = &self.cfg.params;
             return dynamics::accel_for_relative(p, mode.contact, y, self.held.psi_ddot).1;
@@ -601,15 +626,31 @@ impl Stepper {
             let p = &self.cfg.params;
             return (p.k_t * mode.iq).clamp(-p.tau_max, p.tau_max);
         }
-        mode.sat
-            .apply(self.demand(seg, t, y), self.cfg.params.tau_max)
+        mode.sat.apply(demand, self.cfg.params.tau_max)
+    }
+
+    /// The demand, the torque and the accelerations at one point: what the
+    /// right-hand side and the switching functions on the ground read,
+    /// with `sin θ, cos θ` computed once for all of them.
+    #[inline(always)]
+    pub(super) fn at(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> At {
+        let (sin, cos) = y[ix::THETA].sin_cos();
+        let demand = self.demand(seg, t, y);
+        let tau = self.torque_of(mode, demand, y);
+        let accel = dynamics::accel_sc(&self.cfg.params, mode.contact, y, sin, cos, tau);
+        At {
+            sin,
+            cos,
+            demand,
+            tau,
+            accel,
+        }
     }
 
     #[inline]
     pub(super) fn rhs(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> State {
-        let tau = self.torque(mode, seg, t, y);
-        let a = dynamics::accel(&self.cfg.params, mode.contact, y, tau);
-        dynamics::derivative(y, &a, tau)
+        let a = self.at(mode, seg, t, y);
+        dynamics::derivative(y, &a.accel, a.tau)
     }
 
     /// The full model's flight is solved in closed form
@@ -692,9 +733,12 @@ impl Stepper {
         let to_bp = t_bp - t0;
         let hmax = to_bp.min(self.cfg.h_max);
         let hmin = 1e-14 * t0.abs().max(1.0);
-        let p = self.cfg.params;
+        let p = &self.cfg.params;
         let exact = self.flies_exactly(mode);
-        let (h, y1, f1, cont, n_samples) = if exact {
+        // The last stage of a Dormand–Prince step is f(t0 + h, y1): the
+        // end sample's evaluation on the ground.
+        let last_stage: Cell<Option<At>> = Cell::new(None);
+        let (h, y1, f1, cont, n_samples, prepared) = if exact {
             if self.attempts() >= budget_end {
                 return Ok(false);
             }
@@ -703,7 +747,7 @@ impl Stepper {
             // most ARC_SAMPLE_TURN of the pendulum's turn each).
             let torque = self.arc_torque(mode, seg, t0, &self.cur.y);
             let probe = FlightArc::new(t0, hmax, self.cur.y, torque);
-            let turn = probe.theta_rate_bound(&p, hmax);
+            let turn = probe.theta_rate_bound(p, hmax);
             let longest = MAX_ARC_SAMPLES as f64 * ARC_SAMPLE_TURN;
             let h = if turn * hmax > longest {
                 longest / turn
@@ -712,7 +756,9 @@ impl Stepper {
             };
             let t1 = if h == to_bp { t_bp } else { t0 + h };
             let arc = FlightArc::new(t0, h, self.cur.y, torque);
-            let y1 = arc.eval(&p, t1);
+            // Its constants, once for the end, the samples, the roots.
+            let prepared = arc.prepare(p);
+            let y1 = prepared.eval(t1);
             if !finite(&y1) {
                 return Err(StepError::NonFinite {
                     quantity: format!("`{}`", dynamics::STATE_NAMES[first_non_finite(&y1)]),
@@ -723,7 +769,7 @@ impl Stepper {
             self.stats.accepted += 1;
             self.stats.rhs_evals += 1;
             let n = ((turn * h / ARC_SAMPLE_TURN).ceil() as usize).clamp(1, MAX_ARC_SAMPLES);
-            (h, y1, f1, Continuation::Flight(arc), n)
+            (h, y1, f1, Continuation::Flight(arc), n, Some(prepared))
         } else {
             let (step, h) = loop {
                 if self.attempts() >= budget_end {
@@ -734,7 +780,14 @@ impl Stepper {
                 if h < hmax && h > 0.9 * hmax {
                     h = hmax;
                 }
-                let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
+                let t_h = t0 + h;
+                let sys = |t: f64, y: &State| {
+                    let a = self.at(mode, seg, t, y);
+                    if t == t_h {
+                        last_stage.set(Some(a));
+                    }
+                    dynamics::derivative(y, &a.accel, a.tau)
+                };
                 let s = dopri5::step(&sys, t0, &self.cur.y, &self.cur.f, h, rtol, rtol, n_err);
                 self.stats.rhs_evals += 6;
                 // `err <= 1` is false for NaN; an accepted state must be finite.
@@ -776,6 +829,7 @@ impl Stepper {
                 step.f1,
                 Continuation::Dopri(step.dense),
                 SAMPLES,
+                None,
             )
         };
         let at_bp = h == to_bp;
@@ -794,17 +848,18 @@ impl Stepper {
                 t0 + h * k as f64 / n_samples as f64
             }
         };
-        let state_at = |t: f64| if t >= t1 { y1 } else { cont.eval(&p, t) };
+        let arc = prepared;
+        let state_at = |t: f64| match (&arc, &cont) {
+            _ if t >= t1 => y1,
+            (Some(arc), _) => arc.eval(t),
+            (None, c) => c.eval(p, t),
+        };
         // Every function at the same samples, in time order, the contact
         // forces solved once per sample for all of them (the search's main
         // cost); on an exact arc a sample computes only what the flight's
         // functions read, and an interval is sampled finely only where a
         // crossing could hide. Past the earliest root found so far no
         // later crossing can win, so the samples stop there.
-        let arc = match &cont {
-            Continuation::Flight(arc) => Some(arc.prepare(&p)),
-            Continuation::Dopri(_) => None,
-        };
         let sample = |t: f64, last: bool| match &arc {
             Some(arc) if !last => arc.sample(t).into_state(&before.y),
             _ => state_at(t),
@@ -827,8 +882,22 @@ impl Stepper {
             }
             None => ([0.0; MAX_SWITCHES], f64::INFINITY),
         };
+        // On the ground, the evaluations at the step's ends are the ones
+        // made already: the previous step's end, and the last stage.
+        let on_ground = mode.contact != Contact::Flight;
         let y_start = sample(t0, false);
-        let mut ga = self.switch_values(sws, mode, seg, t0, &y_start);
+        let start_at = if on_ground {
+            self.kept_at(mode, seg, t0, &y_start)
+        } else {
+            None
+        };
+        let end_at = match last_stage.get() {
+            Some(a) if on_ground && t1 == t0 + h => a,
+            _ if on_ground => self.at(mode, seg, t1, &y1),
+            // Unused in flight.
+            _ => At::default(),
+        };
+        let mut ga = self.switch_values(sws, mode, seg, t0, &y_start, start_at);
         for (i, &sw) in sws.iter().enumerate() {
             // The event located at the end of the previous step must not be
             // found again at the start of this one.
@@ -847,7 +916,8 @@ impl Stepper {
             }
             let tk = sample_t(k);
             let yk = sample(tk, k == n_samples);
-            let gk = self.switch_values(sws, mode, seg, tk, &yk);
+            let known = (on_ground && k == n_samples).then_some(end_at);
+            let gk = self.switch_values(sws, mode, seg, tk, &yk, known);
             // How finely the interval must be sampled (1: its ends suffice).
             // With |g''| <= M on an interval of length d and chord slope s,
             // |g' − s| <= M d: if |s| > M d the function is monotone there
@@ -874,14 +944,16 @@ impl Stepper {
                 } else {
                     let tj = t_start + (tk - t_start) * j as f64 / m as f64;
                     let yj = sample(tj, false);
-                    (tj, yj, self.switch_values(sws, mode, seg, tj, &yj))
+                    (tj, yj, self.switch_values(sws, mode, seg, tj, &yj, None))
                 };
                 for (i, &sw) in sws.iter().enumerate() {
                     if done[i] {
                         continue;
                     }
                     if ga[i] > 0.0 && gj[i] <= 0.0 {
-                        let g = |t: f64| self.switch_value(sw, mode, seg, t, &state_at(t));
+                        // On an arc the flight's functions read only what
+                        // a sample computes.
+                        let g = |t: f64| self.switch_value(sw, mode, seg, t, &sample(t, t >= t1));
                         let te = roots::find_crossing(g, ta, tj, EVENT_TOL);
                         if first.is_none_or(|(t, _)| te < t) {
                             first = Some((te, sw));
@@ -913,7 +985,12 @@ impl Stepper {
                 let (y_e, cont_e) = match cont {
                     Continuation::Flight(arc) => {
                         let arc = FlightArc::new(t0, te - t0, before.y, arc.torque);
-                        (arc.eval(&p, te), Continuation::Flight(arc))
+                        // The same arc to te: the same constants.
+                        let y_e = match &prepared {
+                            Some(a) => a.eval(te),
+                            None => arc.eval(p, te),
+                        };
+                        (y_e, Continuation::Flight(arc))
                     }
                     Continuation::Dopri(_) => {
                         let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
@@ -963,6 +1040,9 @@ impl Stepper {
                     self.settle_mode()?;
                 }
             }
+        }
+        if on_ground {
+            self.keep_at(mode, seg, t1, &y1, end_at);
         }
         Ok(true)
     }
