@@ -1,27 +1,46 @@
-//! Throughput of the jump designer's workload: whole 8 s runs of the full
-//! contact model's vertical jump at 1 kHz communication (events kept, no
-//! output grid: what `optimize` evaluates), per second on one thread and
-//! on every core, next to the time of one such run through the FMU with
-//! fmpy (in the same run, when `.venv/bin/python` and the built FMU are
-//! there). Prints the figures and their ratios; no harness.
+//! Throughput of whole runs: the full contact model's 8 s vertical jump
+//! (about 750 steps, some twenty flights and bounces) through the library
+//! functions the commands call for each run, per second on one thread and
+//! on every core, with the per-run CPU time:
+//!
+//! - `run::summary`, the entry point for "run this `Config` to `t_end`
+//!   and give me its `Summary`" (each row of `wheelbot sweep`; batches of
+//!   runs from other front ends call it too), at the default 1 ms grid;
+//! - `design::evaluate`, what `wheelbot optimize` scores each candidate
+//!   with (here `total-distance`, decided only at the end, so every run
+//!   goes to 8 s);
+//!
+//! and, next to them, one run of the same case through the FMU with fmpy
+//! (when `.venv/bin/python` and the built FMU are there). The whole
+//! commands are timed by `benches/cli.rs`. Prints the figures and their
+//! ratios; no harness.
 //!
 //!     cargo bench --bench throughput
 
 use rayon::prelude::*;
 use std::time::Instant;
+use wheelbot::cli::run;
 use wheelbot::control::{Profile, Reference};
 use wheelbot::design::{evaluate, Objective};
 use wheelbot::sim::Config;
 
-fn one_run(rtol: f64) -> f64 {
-    let cfg = Config {
+fn config(rtol: f64) -> Config {
+    Config {
         reference: Reference::Profile(Profile::VerticalJump),
         rtol,
         ..Config::default() // the full contact model
-    };
-    // total-distance: decided only at the end, so every run goes to 8 s.
+    }
+}
+
+/// One run through `run::summary`; its end time, to keep it observed.
+fn summary_run(rtol: f64) -> f64 {
+    run::summary(config(rtol), 1e-3, 8.0).unwrap().end_time
+}
+
+/// One run through `design::evaluate`, as `optimize` scores a candidate.
+fn evaluate_run(rtol: f64) -> f64 {
     let obj = Objective::parse("total-distance").unwrap();
-    evaluate(cfg, &obj, 1e-3, 8.0).unwrap().score
+    evaluate(config(rtol), &obj, 1e-3, 8.0).unwrap().score
 }
 
 /// This process's CPU time (user + system, s), from /proc (clock ticks of
@@ -42,14 +61,14 @@ fn cpu_seconds() -> f64 {
 /// Runs per wall-clock second and per CPU second of `n` runs on a pool of
 /// `threads`. On a shared machine the wall figure depends on the others'
 /// load; the CPU figure does not (much).
-fn rate(threads: usize, n: usize, rtol: f64) -> (f64, f64) {
+fn rate(threads: usize, n: usize, one: &(dyn Fn() -> f64 + Sync)) -> (f64, f64) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
         let (t0, c0) = (Instant::now(), cpu_seconds());
-        let s: f64 = (0..n).into_par_iter().map(|_| one_run(rtol)).sum();
+        let s: f64 = (0..n).into_par_iter().map(|_| one()).sum();
         assert!(s.is_finite());
         let wall = t0.elapsed().as_secs_f64();
         (n as f64 / wall, n as f64 / (cpu_seconds() - c0))
@@ -82,25 +101,30 @@ fn main() {
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
-        "full-model vertical jump, 8 s at 1 kHz, {n} runs; load average {}",
+        "full-model vertical jump, 8 s, 1 ms grid, {n} runs; load average {}",
         load.split_whitespace().next().unwrap_or("?")
     );
-    let mut single_default = 0.0;
-    for rtol in [1e-9, 1e-6] {
-        one_run(rtol); // warm up
-        let (single, single_cpu) = rate(1, n, rtol);
-        let (all, all_cpu) = rate(cores, n, rtol);
-        if rtol == 1e-9 {
-            single_default = single;
+    let mut summary_single = 0.0;
+    let cases: [(&str, f64, &(dyn Fn() -> f64 + Sync)); 3] = [
+        ("run::summary (sweep)", 1e-9, &|| summary_run(1e-9)),
+        ("design::evaluate (optimize)", 1e-9, &|| evaluate_run(1e-9)),
+        ("run::summary (sweep)", 1e-6, &|| summary_run(1e-6)),
+    ];
+    for (name, rtol, one) in cases {
+        one(); // warm up
+        let (single, single_cpu) = rate(1, n, one);
+        let (all, all_cpu) = rate(cores, n, one);
+        if summary_single == 0.0 {
+            summary_single = single;
         }
-        println!("  rtol {rtol:e}:");
+        println!("  {name}, rtol {rtol:e}:");
         println!(
             "    1 thread:  {single:7.0} runs/s wall, {single_cpu:7.0} per CPU second ({:.3} ms per run)",
             1e3 / single_cpu
         );
         println!(
             "    {cores} threads: {all:7.0} runs/s wall (x{:.2} of one thread), {all_cpu:7.0} per CPU second; \
-             an idle {cores}-core machine: ~{:.0} runs/s (goal 2000)",
+             an idle {cores}-core machine: ~{:.0} runs/s",
             all / single,
             all_cpu * cores as f64
         );
@@ -109,7 +133,7 @@ fn main() {
         Some(s) => println!(
             "  fmpy, one run through the FMU (rtol 1e-9): {:.3} s = {:.0} x one in-process run",
             s,
-            s * single_default
+            s * summary_single
         ),
         None => println!("  fmpy: no .venv/bin/python or target/fmu/WheelPendulum.fmu; skipped"),
     }
