@@ -738,7 +738,10 @@ impl Stepper {
         // The last stage of a Dormand–Prince step is f(t0 + h, y1): the
         // end sample's evaluation on the ground.
         let last_stage: Cell<Option<At>> = Cell::new(None);
-        let (h, y1, f1, cont, n_samples, prepared) = if exact {
+        // Written in place: a tuple of the results cost copies of the dense
+        // output.
+        let (h, y1, f1, cont, n_samples, prepared);
+        if exact {
             if self.attempts() >= budget_end {
                 return Ok(false);
             }
@@ -749,38 +752,40 @@ impl Stepper {
             let probe = FlightArc::new(t0, hmax, self.cur.y, torque);
             let turn = probe.theta_rate_bound(p, hmax);
             let longest = MAX_ARC_SAMPLES as f64 * ARC_SAMPLE_TURN;
-            let h = if turn * hmax > longest {
+            let h_arc = if turn * hmax > longest {
                 longest / turn
             } else {
                 hmax
             };
-            let t1 = if h == to_bp { t_bp } else { t0 + h };
-            let arc = FlightArc::new(t0, h, self.cur.y, torque);
+            let t1 = if h_arc == to_bp { t_bp } else { t0 + h_arc };
+            let arc = FlightArc::new(t0, h_arc, self.cur.y, torque);
             // Its constants, once for the end, the samples, the roots.
-            let prepared = arc.prepare(p);
-            let y1 = prepared.eval(t1);
-            if !finite(&y1) {
+            let arc_eval = arc.prepare(p);
+            let y1_arc = arc_eval.eval(t1);
+            if !finite(&y1_arc) {
                 return Err(StepError::NonFinite {
-                    quantity: format!("`{}`", dynamics::STATE_NAMES[first_non_finite(&y1)]),
+                    quantity: format!("`{}`", dynamics::STATE_NAMES[first_non_finite(&y1_arc)]),
                     t: t0,
                 });
             }
-            let f1 = self.rhs(mode, seg, t1, &y1);
+            let f1_arc = self.rhs(mode, seg, t1, &y1_arc);
             self.stats.accepted += 1;
             self.stats.rhs_evals += 1;
-            let n = ((turn * h / ARC_SAMPLE_TURN).ceil() as usize).clamp(1, MAX_ARC_SAMPLES);
-            (h, y1, f1, Continuation::Flight(arc), n, Some(prepared))
+            let n = ((turn * h_arc / ARC_SAMPLE_TURN).ceil() as usize).clamp(1, MAX_ARC_SAMPLES);
+            (h, y1, f1, n_samples) = (h_arc, y1_arc, f1_arc, n);
+            cont = Continuation::Flight(arc);
+            prepared = Some(arc_eval);
         } else {
-            let (step, h) = loop {
+            loop {
                 if self.attempts() >= budget_end {
                     return Ok(false);
                 }
-                let mut h = self.cur.h.min(hmax);
+                let mut h_try = self.cur.h.min(hmax);
                 // Reach a breakpoint instead of leaving a sliver before it.
-                if h < hmax && h > 0.9 * hmax {
-                    h = hmax;
+                if h_try < hmax && h_try > 0.9 * hmax {
+                    h_try = hmax;
                 }
-                let t_h = t0 + h;
+                let t_h = t0 + h_try;
                 let sys = |t: f64, y: &State| {
                     let a = self.at(mode, seg, t, y);
                     if t == t_h {
@@ -788,13 +793,15 @@ impl Stepper {
                     }
                     dynamics::derivative(y, &a.accel, a.tau)
                 };
-                let s = dopri5::step(&sys, t0, &self.cur.y, &self.cur.f, h, rtol, rtol, n_err);
+                let s = dopri5::step(&sys, t0, &self.cur.y, &self.cur.f, h_try, rtol, rtol, n_err);
                 self.stats.rhs_evals += 6;
                 // `err <= 1` is false for NaN; an accepted state must be finite.
                 if s.err <= 1.0 && finite(&s.y1) {
                     self.stats.accepted += 1;
-                    self.cur.h = h * dopri5::next_factor(s.err, false);
-                    break (s, h);
+                    self.cur.h = h_try * dopri5::next_factor(s.err, false);
+                    (h, y1, f1) = (h_try, s.y1, s.f1);
+                    cont = Continuation::Dopri(s.dense);
+                    break;
                 }
                 self.stats.rejected += 1;
                 // A non-finite state or error estimate says nothing about the
@@ -805,7 +812,7 @@ impl Stepper {
                 } else {
                     0.2
                 };
-                self.cur.h = h * fac;
+                self.cur.h = h_try * fac;
                 // A NaN step size also stops here.
                 if self.cur.h.is_nan() || self.cur.h < hmin {
                     if s.err.is_finite() && finite(&s.y1) {
@@ -822,16 +829,10 @@ impl Stepper {
                         t: t0,
                     });
                 }
-            };
-            (
-                h,
-                step.y1,
-                step.f1,
-                Continuation::Dopri(step.dense),
-                SAMPLES,
-                None,
-            )
-        };
+            }
+            n_samples = SAMPLES;
+            prepared = None;
+        }
         let at_bp = h == to_bp;
         let t1 = if at_bp { t_bp } else { t0 + h };
         let before = self.cur;
@@ -939,14 +940,19 @@ impl Stepper {
             }
             let t_start = ta;
             for j in 1..=m {
+                let between;
                 let (tj, yj, gj) = if j == m {
-                    (tk, yk, gk)
+                    (tk, &yk, &gk)
                 } else {
                     let tj = t_start + (tk - t_start) * j as f64 / m as f64;
                     let yj = sample(tj, false);
-                    (tj, yj, self.switch_values(sws, mode, seg, tj, &yj, None))
+                    between = (yj, self.switch_values(sws, mode, seg, tj, &yj, None));
+                    (tj, &between.0, &between.1)
                 };
-                for (i, &sw) in sws.iter().enumerate() {
+                // Most samples see no crossing: the values move on at once
+                // (those of switches done are read no more).
+                let crossed = (0..nsw).any(|i| !done[i] && ga[i] > 0.0 && gj[i] <= 0.0);
+                for (i, &sw) in sws.iter().enumerate().filter(|_| crossed) {
                     if done[i] {
                         continue;
                     }
@@ -962,6 +968,9 @@ impl Stepper {
                     } else {
                         ga[i] = gj[i];
                     }
+                }
+                if !crossed {
+                    ga = *gj;
                 }
                 if mode.contact == Contact::Flight && first.is_none_or(|(te, _)| tj <= te) {
                     // Deepest point in this step, from the same samples (the
