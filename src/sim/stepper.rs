@@ -18,6 +18,7 @@
 use super::config::{Config, ContactModel, InitialState, Inputs};
 use super::continuation::Continuation;
 use super::events::{Advance, Event, EventKind, Stats, StepError};
+use super::memo::AtMemo;
 use super::modes::{Mode, Switch, MAX_SWITCHES};
 use super::outputs::{Counters, Outputs};
 use crate::control::tinymovr_loop::{LoopState, TICKS_PER_RAD};
@@ -25,8 +26,9 @@ use crate::control::{ControlMode, Reference, Saturation, Segment};
 use crate::integrator::{dopri5, roots};
 use crate::physics::dynamics::{self, ix, N, N_PAPER};
 use crate::physics::flight_arc::{ArcTorque, FlightArc};
-use crate::physics::{Contact, ParamError, Params, State};
+use crate::physics::{Accel, Contact, ParamError, Params, State};
 use serde::{Deserialize, Serialize};
+use std::cell::Cell;
 
 /// Event times are located to this width (s).
 pub const EVENT_TOL: f64 = 1e-12;
@@ -85,6 +87,17 @@ pub(super) struct Point {
     pub periods: u64,
 }
 
+/// What [`Stepper::at`] computes at a point.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct At {
+    pub sin: f64,
+    pub cos: f64,
+    /// The controller's unclamped torque ([`Stepper::demand`]).
+    pub demand: f64,
+    pub tau: f64,
+    pub accel: Accel,
+}
+
 /// The last accepted step: the point it started from and its dense output.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(super) struct LastStep {
@@ -108,6 +121,10 @@ pub struct Stepper {
     /// Range of `events` reported by the latest `advance`.
     new_events: (usize, usize),
     pub(super) stats: Stats,
+    /// The last evaluation at a step's end, for the event search at that
+    /// point (see `memo.rs`); not saved with the state.
+    #[serde(skip)]
+    pub(super) memo: AtMemo,
 }
 
 impl Stepper {
@@ -219,6 +236,7 @@ impl Stepper {
             reported: 0,
             new_events: (0, 0),
             stats: Stats::default(),
+            memo: AtMemo::default(),
         };
         s.settle_mode()
             .map_err(|e| bad("initial state", e.to_string()))?;
@@ -352,10 +370,39 @@ impl Stepper {
         if !(target.is_finite() && target > self.t_comm) {
             return Err(StepError::StepTooSmall { h, t: self.t_comm });
         }
+        self.advance_checked(target)
+    }
+
+    /// [`Self::advance`] to the communication time `t` itself, given
+    /// rather than as `time() + h` (which need not round back to `t` when
+    /// `h` is large against `time()`): a run that leaves out communication
+    /// points ([`Self::integrated_time`]) still lands on its grid exactly.
+    pub fn advance_to(&mut self, t: f64) -> Result<Advance, StepError> {
+        if !(t.is_finite() && t > self.t_comm) {
+            return Err(StepError::BadStepSize(t - self.t_comm));
+        }
+        self.advance_checked(t)
+    }
+
+    /// How far the integrator has run ahead: it steps past the
+    /// communication time and serves points inside its last step from the
+    /// dense output, so an `advance` to any time up to this one takes no
+    /// step (and, with the inputs unchanged, only moves the clock and
+    /// reports the events up to it).
+    pub fn integrated_time(&self) -> f64 {
+        self.cur.t
+    }
+
+    fn advance_checked(&mut self, target: f64) -> Result<Advance, StepError> {
         if self.terminated() {
             return Err(StepError::Terminated(self.t_comm));
         }
         self.forget_reported_events();
+        if (self.cur.ended || self.cur.t >= target) && !self.relevant_inputs_changed() {
+            // Nothing to integrate (the common case on a fine grid): no
+            // step, so nothing to save for a rollback.
+            return Ok(self.finish_advance(target, true));
+        }
         let saved = (
             self.cur,
             self.last,
@@ -397,6 +444,12 @@ impl Stepper {
                 }
             }
         }
+        Ok(self.finish_advance(target, complete))
+    }
+
+    /// Moves the communication time to `target` (or to where the run
+    /// ended, or where the budget ran out) and reports the events up to it.
+    fn finish_advance(&mut self, target: f64, complete: bool) -> Advance {
         let terminated = self.cur.ended && self.cur.t <= target;
         self.t_comm = if terminated || !complete {
             self.cur.t
@@ -404,11 +457,11 @@ impl Stepper {
             target
         };
         self.commit_events();
-        Ok(Advance {
+        Advance {
             time: self.t_comm,
             terminated,
             complete: complete || terminated,
-        })
+        }
     }
 
     /// Velocity mode: the integrator stands at the start of a period not
@@ -555,6 +608,13 @@ impl Stepper {
 
     #[inline]
     pub(super) fn torque(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> f64 {
+        self.torque_of(mode, self.demand(seg, t, y), y)
+    }
+
+    /// The torque in `mode` given the controller's demand at the point
+    /// ([`Self::demand`], which the other control modes ignore).
+    #[inline(always)]
+    fn torque_of(&self, mode: Mode, demand: f64, y: &State) -> f64 {
         if self.cfg.control == ControlMode::Relative {
             let p = &self.cfg.params;
             return dynamics::accel_for_relative(p, mode.contact, y, self.held.psi_ddot).1;
@@ -566,15 +626,31 @@ impl Stepper {
             let p = &self.cfg.params;
             return (p.k_t * mode.iq).clamp(-p.tau_max, p.tau_max);
         }
-        mode.sat
-            .apply(self.demand(seg, t, y), self.cfg.params.tau_max)
+        mode.sat.apply(demand, self.cfg.params.tau_max)
+    }
+
+    /// The demand, the torque and the accelerations at one point: what the
+    /// right-hand side and the switching functions on the ground read,
+    /// with `sin θ, cos θ` computed once for all of them.
+    #[inline(always)]
+    pub(super) fn at(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> At {
+        let (sin, cos) = y[ix::THETA].sin_cos();
+        let demand = self.demand(seg, t, y);
+        let tau = self.torque_of(mode, demand, y);
+        let accel = dynamics::accel_sc(&self.cfg.params, mode.contact, y, sin, cos, tau);
+        At {
+            sin,
+            cos,
+            demand,
+            tau,
+            accel,
+        }
     }
 
     #[inline]
     pub(super) fn rhs(&self, mode: Mode, seg: Segment, t: f64, y: &State) -> State {
-        let tau = self.torque(mode, seg, t, y);
-        let a = dynamics::accel(&self.cfg.params, mode.contact, y, tau);
-        dynamics::derivative(y, &a, tau)
+        let a = self.at(mode, seg, t, y);
+        dynamics::derivative(y, &a.accel, a.tau)
     }
 
     /// The full model's flight is solved in closed form
@@ -657,9 +733,15 @@ impl Stepper {
         let to_bp = t_bp - t0;
         let hmax = to_bp.min(self.cfg.h_max);
         let hmin = 1e-14 * t0.abs().max(1.0);
-        let p = self.cfg.params;
+        let p = &self.cfg.params;
         let exact = self.flies_exactly(mode);
-        let (h, y1, f1, cont, n_samples) = if exact {
+        // The last stage of a Dormand–Prince step is f(t0 + h, y1): the
+        // end sample's evaluation on the ground.
+        let last_stage: Cell<Option<At>> = Cell::new(None);
+        // Written in place: a tuple of the results cost copies of the dense
+        // output.
+        let (h, y1, f1, cont, n_samples, prepared);
+        if exact {
             if self.attempts() >= budget_end {
                 return Ok(false);
             }
@@ -668,45 +750,58 @@ impl Stepper {
             // most ARC_SAMPLE_TURN of the pendulum's turn each).
             let torque = self.arc_torque(mode, seg, t0, &self.cur.y);
             let probe = FlightArc::new(t0, hmax, self.cur.y, torque);
-            let turn = probe.theta_rate_bound(&p, hmax);
+            let turn = probe.theta_rate_bound(p, hmax);
             let longest = MAX_ARC_SAMPLES as f64 * ARC_SAMPLE_TURN;
-            let h = if turn * hmax > longest {
+            let h_arc = if turn * hmax > longest {
                 longest / turn
             } else {
                 hmax
             };
-            let t1 = if h == to_bp { t_bp } else { t0 + h };
-            let arc = FlightArc::new(t0, h, self.cur.y, torque);
-            let y1 = arc.eval(&p, t1);
-            if !finite(&y1) {
+            let t1 = if h_arc == to_bp { t_bp } else { t0 + h_arc };
+            let arc = FlightArc::new(t0, h_arc, self.cur.y, torque);
+            // Its constants, once for the end, the samples, the roots.
+            let arc_eval = arc.prepare(p);
+            let y1_arc = arc_eval.eval(t1);
+            if !finite(&y1_arc) {
                 return Err(StepError::NonFinite {
-                    quantity: format!("`{}`", dynamics::STATE_NAMES[first_non_finite(&y1)]),
+                    quantity: format!("`{}`", dynamics::STATE_NAMES[first_non_finite(&y1_arc)]),
                     t: t0,
                 });
             }
-            let f1 = self.rhs(mode, seg, t1, &y1);
+            let f1_arc = self.rhs(mode, seg, t1, &y1_arc);
             self.stats.accepted += 1;
             self.stats.rhs_evals += 1;
-            let n = ((turn * h / ARC_SAMPLE_TURN).ceil() as usize).clamp(1, MAX_ARC_SAMPLES);
-            (h, y1, f1, Continuation::Flight(arc), n)
+            let n = ((turn * h_arc / ARC_SAMPLE_TURN).ceil() as usize).clamp(1, MAX_ARC_SAMPLES);
+            (h, y1, f1, n_samples) = (h_arc, y1_arc, f1_arc, n);
+            cont = Continuation::Flight(arc);
+            prepared = Some(arc_eval);
         } else {
-            let (step, h) = loop {
+            loop {
                 if self.attempts() >= budget_end {
                     return Ok(false);
                 }
-                let mut h = self.cur.h.min(hmax);
+                let mut h_try = self.cur.h.min(hmax);
                 // Reach a breakpoint instead of leaving a sliver before it.
-                if h < hmax && h > 0.9 * hmax {
-                    h = hmax;
+                if h_try < hmax && h_try > 0.9 * hmax {
+                    h_try = hmax;
                 }
-                let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
-                let s = dopri5::step(&sys, t0, &self.cur.y, &self.cur.f, h, rtol, rtol, n_err);
+                let t_h = t0 + h_try;
+                let sys = |t: f64, y: &State| {
+                    let a = self.at(mode, seg, t, y);
+                    if t == t_h {
+                        last_stage.set(Some(a));
+                    }
+                    dynamics::derivative(y, &a.accel, a.tau)
+                };
+                let s = dopri5::step(&sys, t0, &self.cur.y, &self.cur.f, h_try, rtol, rtol, n_err);
                 self.stats.rhs_evals += 6;
                 // `err <= 1` is false for NaN; an accepted state must be finite.
                 if s.err <= 1.0 && finite(&s.y1) {
                     self.stats.accepted += 1;
-                    self.cur.h = h * dopri5::next_factor(s.err, false);
-                    break (s, h);
+                    self.cur.h = h_try * dopri5::next_factor(s.err, false);
+                    (h, y1, f1) = (h_try, s.y1, s.f1);
+                    cont = Continuation::Dopri(s.dense);
+                    break;
                 }
                 self.stats.rejected += 1;
                 // A non-finite state or error estimate says nothing about the
@@ -717,7 +812,7 @@ impl Stepper {
                 } else {
                     0.2
                 };
-                self.cur.h = h * fac;
+                self.cur.h = h_try * fac;
                 // A NaN step size also stops here.
                 if self.cur.h.is_nan() || self.cur.h < hmin {
                     if s.err.is_finite() && finite(&s.y1) {
@@ -734,15 +829,10 @@ impl Stepper {
                         t: t0,
                     });
                 }
-            };
-            (
-                h,
-                step.y1,
-                step.f1,
-                Continuation::Dopri(step.dense),
-                SAMPLES,
-            )
-        };
+            }
+            n_samples = SAMPLES;
+            prepared = None;
+        }
         let at_bp = h == to_bp;
         let t1 = if at_bp { t_bp } else { t0 + h };
         let before = self.cur;
@@ -759,17 +849,18 @@ impl Stepper {
                 t0 + h * k as f64 / n_samples as f64
             }
         };
-        let state_at = |t: f64| if t >= t1 { y1 } else { cont.eval(&p, t) };
+        let arc = prepared;
+        let state_at = |t: f64| match (&arc, &cont) {
+            _ if t >= t1 => y1,
+            (Some(arc), _) => arc.eval(t),
+            (None, c) => c.eval(p, t),
+        };
         // Every function at the same samples, in time order, the contact
         // forces solved once per sample for all of them (the search's main
         // cost); on an exact arc a sample computes only what the flight's
         // functions read, and an interval is sampled finely only where a
         // crossing could hide. Past the earliest root found so far no
         // later crossing can win, so the samples stop there.
-        let arc = match &cont {
-            Continuation::Flight(arc) => Some(arc.prepare(&p)),
-            Continuation::Dopri(_) => None,
-        };
         let sample = |t: f64, last: bool| match &arc {
             Some(arc) if !last => arc.sample(t).into_state(&before.y),
             _ => state_at(t),
@@ -792,8 +883,22 @@ impl Stepper {
             }
             None => ([0.0; MAX_SWITCHES], f64::INFINITY),
         };
+        // On the ground, the evaluations at the step's ends are the ones
+        // made already: the previous step's end, and the last stage.
+        let on_ground = mode.contact != Contact::Flight;
         let y_start = sample(t0, false);
-        let mut ga = self.switch_values(sws, mode, seg, t0, &y_start);
+        let start_at = if on_ground {
+            self.kept_at(mode, seg, t0, &y_start)
+        } else {
+            None
+        };
+        let end_at = match last_stage.get() {
+            Some(a) if on_ground && t1 == t0 + h => a,
+            _ if on_ground => self.at(mode, seg, t1, &y1),
+            // Unused in flight.
+            _ => At::default(),
+        };
+        let mut ga = self.switch_values(sws, mode, seg, t0, &y_start, start_at);
         for (i, &sw) in sws.iter().enumerate() {
             // The event located at the end of the previous step must not be
             // found again at the start of this one.
@@ -812,7 +917,8 @@ impl Stepper {
             }
             let tk = sample_t(k);
             let yk = sample(tk, k == n_samples);
-            let gk = self.switch_values(sws, mode, seg, tk, &yk);
+            let known = (on_ground && k == n_samples).then_some(end_at);
+            let gk = self.switch_values(sws, mode, seg, tk, &yk, known);
             // How finely the interval must be sampled (1: its ends suffice).
             // With |g''| <= M on an interval of length d and chord slope s,
             // |g' − s| <= M d: if |s| > M d the function is monotone there
@@ -834,19 +940,26 @@ impl Stepper {
             }
             let t_start = ta;
             for j in 1..=m {
+                let between;
                 let (tj, yj, gj) = if j == m {
-                    (tk, yk, gk)
+                    (tk, &yk, &gk)
                 } else {
                     let tj = t_start + (tk - t_start) * j as f64 / m as f64;
                     let yj = sample(tj, false);
-                    (tj, yj, self.switch_values(sws, mode, seg, tj, &yj))
+                    between = (yj, self.switch_values(sws, mode, seg, tj, &yj, None));
+                    (tj, &between.0, &between.1)
                 };
-                for (i, &sw) in sws.iter().enumerate() {
+                // Most samples see no crossing: the values move on at once
+                // (those of switches done are read no more).
+                let crossed = (0..nsw).any(|i| !done[i] && ga[i] > 0.0 && gj[i] <= 0.0);
+                for (i, &sw) in sws.iter().enumerate().filter(|_| crossed) {
                     if done[i] {
                         continue;
                     }
                     if ga[i] > 0.0 && gj[i] <= 0.0 {
-                        let g = |t: f64| self.switch_value(sw, mode, seg, t, &state_at(t));
+                        // On an arc the flight's functions read only what
+                        // a sample computes.
+                        let g = |t: f64| self.switch_value(sw, mode, seg, t, &sample(t, t >= t1));
                         let te = roots::find_crossing(g, ta, tj, EVENT_TOL);
                         if first.is_none_or(|(t, _)| te < t) {
                             first = Some((te, sw));
@@ -855,6 +968,9 @@ impl Stepper {
                     } else {
                         ga[i] = gj[i];
                     }
+                }
+                if !crossed {
+                    ga = *gj;
                 }
                 if mode.contact == Contact::Flight && first.is_none_or(|(te, _)| tj <= te) {
                     // Deepest point in this step, from the same samples (the
@@ -878,7 +994,12 @@ impl Stepper {
                 let (y_e, cont_e) = match cont {
                     Continuation::Flight(arc) => {
                         let arc = FlightArc::new(t0, te - t0, before.y, arc.torque);
-                        (arc.eval(&p, te), Continuation::Flight(arc))
+                        // The same arc to te: the same constants.
+                        let y_e = match &prepared {
+                            Some(a) => a.eval(te),
+                            None => arc.eval(p, te),
+                        };
+                        (y_e, Continuation::Flight(arc))
                     }
                     Continuation::Dopri(_) => {
                         let sys = |t: f64, y: &State| self.rhs(mode, seg, t, y);
@@ -928,6 +1049,9 @@ impl Stepper {
                     self.settle_mode()?;
                 }
             }
+        }
+        if on_ground {
+            self.keep_at(mode, seg, t1, &y1, end_at);
         }
         Ok(true)
     }
