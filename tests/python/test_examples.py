@@ -27,6 +27,9 @@ COVERED = {
     "zenoh/router.json5": "bridge/tests/router_acl.rs",
     "zenoh/bridge-client.json5": "bridge/tests/router_acl.rs",
     "zenoh/users.txt": "bridge/tests/router_acl.rs",
+    "python/quickstart.py": "python/tests/test_examples.py",
+    "python/gym_random.py": "python/tests/test_examples.py",
+    "python/cem_jump.py": "python/tests/test_examples.py",
 }
 
 
@@ -35,7 +38,7 @@ def test_every_example_is_run_by_a_test():
                    and "__pycache__" not in p.parts)
     assert files == sorted(COVERED), "a file under examples/ that no test runs (add it to COVERED and a test)"
     for f, test in COVERED.items():
-        if test.startswith("bridge/"):
+        if "/" in test.split("::")[0]:
             source = (ROOT / test).read_text()
             assert os.path.basename(f) in source, f"{test} uses {f}"
 
